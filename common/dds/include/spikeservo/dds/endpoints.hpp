@@ -1,0 +1,96 @@
+#pragma once
+// RAII DataWriter / DataReader with QoS from named XML profiles ("<role>_writer", "<role>_reader").
+
+#include "spikeservo/dds/participant.hpp"
+
+#include <fastdds/dds/core/condition/StatusCondition.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <chrono>
+#include <string>
+#include <string_view>
+
+namespace spikeservo::dds {
+
+// What NodeStatus reports about an endpoint.
+class EndpointInfo {
+ public:
+  virtual ~EndpointInfo() = default;
+  [[nodiscard]] virtual const std::string& topic_name() const = 0;
+  [[nodiscard]] virtual bool is_writer() const = 0;
+  [[nodiscard]] virtual int matched_count() const = 0;
+};
+
+class WriterBase : public EndpointInfo {
+ public:
+  WriterBase(Participant& participant, const std::string& topic, fdds::TypeSupport type, std::string_view qos_role);
+  ~WriterBase() override;
+  WriterBase(const WriterBase&) = delete;
+  WriterBase& operator=(const WriterBase&) = delete;
+
+  [[nodiscard]] const std::string& topic_name() const override { return topic_; }
+  [[nodiscard]] bool is_writer() const override { return true; }
+  [[nodiscard]] int matched_count() const override;
+  // Blocks until at least `n` readers are matched or the timeout passes.
+  bool wait_for_matched(int n, std::chrono::milliseconds timeout) const;
+  // Blocks until every matched reliable reader acknowledged everything written so far.
+  bool wait_for_acknowledgments(std::chrono::milliseconds timeout);
+  [[nodiscard]] fdds::DataWriter& get() { return *writer_; }
+
+ protected:
+  bool write_raw(void* sample);
+
+ private:
+  Participant& participant_;
+  fdds::DataWriter* writer_ = nullptr;
+  std::string topic_;
+};
+
+template <class PubSubType>
+class Writer final : public WriterBase {
+ public:
+  using Msg = typename PubSubType::type;
+  Writer(Participant& participant, const std::string& topic, std::string_view qos_role)
+      : WriterBase(participant, topic, fdds::TypeSupport(new PubSubType()), qos_role) {}
+  // False when Fast DDS refused the sample (logged); never throws.
+  bool write(const Msg& msg) { return write_raw(const_cast<Msg*>(&msg)); }
+};
+
+class ReaderBase : public EndpointInfo {
+ public:
+  ReaderBase(Participant& participant, const std::string& topic, fdds::TypeSupport type, std::string_view qos_role);
+  ~ReaderBase() override;
+  ReaderBase(const ReaderBase&) = delete;
+  ReaderBase& operator=(const ReaderBase&) = delete;
+
+  [[nodiscard]] const std::string& topic_name() const override { return topic_; }
+  [[nodiscard]] bool is_writer() const override { return false; }
+  [[nodiscard]] int matched_count() const override;
+  bool wait_for_matched(int n, std::chrono::milliseconds timeout) const;
+  // Triggers while unread data is available. Attach it to a WaitSet; after a wake-up, drain the
+  // reader completely (DATA_AVAILABLE is cleared by any take, not by the last one).
+  [[nodiscard]] fdds::StatusCondition& data_condition();
+  [[nodiscard]] fdds::DataReader& get() { return *reader_; }
+
+ protected:
+  bool take_raw(void* sample);
+
+ private:
+  Participant& participant_;
+  fdds::DataReader* reader_ = nullptr;
+  std::string topic_;
+};
+
+template <class PubSubType>
+class Reader final : public ReaderBase {
+ public:
+  using Msg = typename PubSubType::type;
+  Reader(Participant& participant, const std::string& topic, std::string_view qos_role)
+      : ReaderBase(participant, topic, fdds::TypeSupport(new PubSubType()), qos_role) {}
+  // Takes the next valid sample into `out`; false when none is left.
+  bool take(Msg& out) { return take_raw(&out); }
+};
+
+}  // namespace spikeservo::dds

@@ -1,0 +1,58 @@
+#pragma once
+// RAII ownership of a Fast DDS participant created from a named XML profile.
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <filesystem>
+#include <map>
+#include <string>
+
+namespace spikeservo::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+
+struct ParticipantOptions {
+  int domain_id = 0;
+  // A <participant profile_name=...> in `profiles_file`. The default keeps all traffic on this
+  // host (shared memory only); see deploy/dds/spikeservo_profiles.xml.
+  std::string profile = "spikeservo_local";
+  std::filesystem::path profiles_file;  // empty: spikeservo::dds_profiles_file()
+  std::string name;                     // participant name shown to discovery tools
+};
+
+class Participant {
+ public:
+  explicit Participant(const ParticipantOptions& options);
+  // Deletes every entity it contains, then itself: this is what releases /dev/shm segments.
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+  Participant(Participant&&) = delete;
+  Participant& operator=(Participant&&) = delete;
+
+  [[nodiscard]] fdds::DomainParticipant& get() { return *participant_; }
+  [[nodiscard]] fdds::Publisher& publisher() { return *publisher_; }
+  [[nodiscard]] fdds::Subscriber& subscriber() { return *subscriber_; }
+  [[nodiscard]] int domain_id() const { return domain_id_; }
+  [[nodiscard]] const std::string& profile() const { return profile_; }
+
+  // The topic `name` of the given type, created once and shared by this participant's endpoints.
+  fdds::Topic& topic(const std::string& name, fdds::TypeSupport type);
+
+ private:
+  fdds::DomainParticipant* participant_ = nullptr;
+  fdds::Publisher* publisher_ = nullptr;
+  fdds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, fdds::Topic*, std::less<>> topics_;
+  int domain_id_ = 0;
+  std::string profile_;
+};
+
+// Loads the profiles XML once per process (Fast DDS keeps them in a process-wide registry).
+void load_profiles(const std::filesystem::path& file);
+
+}  // namespace spikeservo::dds

@@ -1,0 +1,36 @@
+#pragma once
+// Topic names and QoS roles: the one place that says which topic uses which profile.
+// Names follow ROS 2's "rt/" convention so ROS 2 tools can see them (types use -typeros2).
+// The roles are profiles in deploy/dds/spikeservo_profiles.xml; docs/architecture.md explains each.
+
+#include <string_view>
+
+namespace spikeservo::dds {
+
+namespace topics {
+inline constexpr std::string_view kState = "rt/spikeservo/state";
+inline constexpr std::string_view kCommand = "rt/spikeservo/command";
+inline constexpr std::string_view kFeatures = "rt/spikeservo/features";
+inline constexpr std::string_view kEpisodeRequest = "rt/spikeservo/episode_request";
+inline constexpr std::string_view kEpisodeStatus = "rt/spikeservo/episode_status";
+inline constexpr std::string_view kSourceSelect = "rt/spikeservo/source_select";
+inline constexpr std::string_view kSnnTelemetry = "rt/spikeservo/snn_telemetry";
+inline constexpr std::string_view kSnnWeights = "rt/spikeservo/snn_weights";
+inline constexpr std::string_view kCameraImage = "rt/spikeservo/camera_image";
+inline constexpr std::string_view kNodeStatus = "rt/spikeservo/node_status";
+}  // namespace topics
+
+namespace qos {
+// Per-step lockstep data (state, command, features, telemetry): reliable, volatile, deep history.
+inline constexpr std::string_view kStream = "stream";
+// One-shot requests (episode_request): reliable, volatile, never replayed to a restarted node.
+inline constexpr std::string_view kRequest = "request";
+// Episode lifecycle (episode_status): reliable, transient-local, a few recent events.
+inline constexpr std::string_view kEvents = "events";
+// Current values (source_select, snn_weights, node_status): reliable, transient-local, depth 1.
+inline constexpr std::string_view kLatched = "latched";
+// Viewer-only data (camera_image): best effort, newest sample only.
+inline constexpr std::string_view kViewer = "viewer";
+}  // namespace qos
+
+}  // namespace spikeservo::dds

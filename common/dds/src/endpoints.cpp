@@ -1,0 +1,93 @@
+#include "spikeservo/dds/endpoints.hpp"
+
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <spdlog/spdlog.h>
+
+#include <stdexcept>
+#include <thread>
+
+namespace spikeservo::dds {
+
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+// Matching is rare and short; a 2 ms poll keeps the code free of listener threads.
+template <class F>
+bool poll_until(std::chrono::milliseconds timeout, F&& done) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return true;
+}
+}  // namespace
+
+WriterBase::WriterBase(Participant& participant, const std::string& topic, fdds::TypeSupport type,
+                       std::string_view qos_role)
+    : participant_(participant), topic_(topic) {
+  fdds::Topic& t = participant.topic(topic, type);
+  const std::string profile = std::string(qos_role) + "_writer";
+  writer_ = participant.publisher().create_datawriter_with_profile(&t, profile);
+  if (writer_ == nullptr) throw std::runtime_error("cannot create DDS writer on " + topic + " with profile " + profile);
+}
+
+WriterBase::~WriterBase() { participant_.publisher().delete_datawriter(writer_); }
+
+int WriterBase::matched_count() const {
+  fdds::PublicationMatchedStatus status;
+  writer_->get_publication_matched_status(status);
+  return status.current_count;
+}
+
+bool WriterBase::wait_for_matched(int n, std::chrono::milliseconds timeout) const {
+  return poll_until(timeout, [&] { return matched_count() >= n; });
+}
+
+bool WriterBase::wait_for_acknowledgments(std::chrono::milliseconds timeout) {
+  const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+  const eprosima::fastrtps::Duration_t d(static_cast<int32_t>(ns / 1'000'000'000),
+                                         static_cast<uint32_t>(ns % 1'000'000'000));
+  return writer_->wait_for_acknowledgments(d) == ReturnCode_t::RETCODE_OK;
+}
+
+bool WriterBase::write_raw(void* sample) {
+  if (writer_->write(sample)) return true;
+  spdlog::warn("DDS write on {} failed", topic_);
+  return false;
+}
+
+ReaderBase::ReaderBase(Participant& participant, const std::string& topic, fdds::TypeSupport type,
+                       std::string_view qos_role)
+    : participant_(participant), topic_(topic) {
+  fdds::Topic& t = participant.topic(topic, type);
+  const std::string profile = std::string(qos_role) + "_reader";
+  reader_ = participant.subscriber().create_datareader_with_profile(&t, profile);
+  if (reader_ == nullptr) throw std::runtime_error("cannot create DDS reader on " + topic + " with profile " + profile);
+  reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
+}
+
+ReaderBase::~ReaderBase() { participant_.subscriber().delete_datareader(reader_); }
+
+int ReaderBase::matched_count() const {
+  fdds::SubscriptionMatchedStatus status;
+  reader_->get_subscription_matched_status(status);
+  return status.current_count;
+}
+
+bool ReaderBase::wait_for_matched(int n, std::chrono::milliseconds timeout) const {
+  return poll_until(timeout, [&] { return matched_count() >= n; });
+}
+
+fdds::StatusCondition& ReaderBase::data_condition() { return reader_->get_statuscondition(); }
+
+bool ReaderBase::take_raw(void* sample) {
+  fdds::SampleInfo info;
+  while (reader_->take_next_sample(sample, &info) == ReturnCode_t::RETCODE_OK) {
+    if (info.valid_data) return true;  // skip dispose/unregister notifications
+  }
+  return false;
+}
+
+}  // namespace spikeservo::dds

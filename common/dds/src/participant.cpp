@@ -1,0 +1,109 @@
+#include "spikeservo/dds/participant.hpp"
+
+#include "spikeservo/common/paths.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <spdlog/spdlog.h>
+
+#include <fastrtps/utils/IPLocator.h>
+
+#include <cstdlib>
+#include <mutex>
+#include <set>
+#include <stdexcept>
+
+namespace spikeservo::dds {
+
+using eprosima::fastrtps::types::ReturnCode_t;
+
+void load_profiles(const std::filesystem::path& file) {
+  static std::mutex mutex;
+  static std::set<std::filesystem::path> loaded;
+  const std::lock_guard lock(mutex);
+  if (loaded.contains(file)) return;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    throw std::runtime_error("DDS profiles file not found: " + file.string());
+  }
+  if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(file.string()) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("cannot parse DDS profiles file " + file.string());
+  }
+  loaded.insert(file);
+}
+
+namespace {
+// For client profiles, SPIKESERVO_DISCOVERY_SERVER=ip:port replaces the server address, so one
+// shipped profile serves every deployment (the XML itself cannot read the environment).
+void apply_discovery_server_env(fdds::DomainParticipantQos& qos) {
+  auto& discovery = qos.wire_protocol().builtin.discovery_config;
+  if (discovery.discoveryProtocol != eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT) return;
+  const char* env = std::getenv("SPIKESERVO_DISCOVERY_SERVER");
+  if (env == nullptr || *env == '\0') return;
+  const std::string text(env);
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos || discovery.m_DiscoveryServers.empty()) {
+    throw std::runtime_error("SPIKESERVO_DISCOVERY_SERVER='" + text + "': expected ip:port");
+  }
+  eprosima::fastrtps::rtps::Locator_t locator;
+  eprosima::fastrtps::rtps::IPLocator::setIPv4(locator, text.substr(0, colon));
+  const int port = std::atoi(text.c_str() + colon + 1);
+  if (port <= 0 || port > 65535 || !eprosima::fastrtps::rtps::IPLocator::isIPv4(text.substr(0, colon))) {
+    throw std::runtime_error("SPIKESERVO_DISCOVERY_SERVER='" + text + "': expected ip:port");
+  }
+  eprosima::fastrtps::rtps::IPLocator::setPhysicalPort(locator, static_cast<uint16_t>(port));
+  auto& server = discovery.m_DiscoveryServers.front();
+  server.metatrafficUnicastLocatorList.clear();
+  server.metatrafficUnicastLocatorList.push_back(locator);
+}
+}  // namespace
+
+Participant::Participant(const ParticipantOptions& options)
+    : domain_id_(options.domain_id), profile_(options.profile) {
+  const auto file = options.profiles_file.empty() ? dds_profiles_file() : options.profiles_file;
+  load_profiles(file);
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  // Read the profile into a QoS object we own, so the participant name can be set; the profile's
+  // transports and discovery settings come with it (copying PARTICIPANT_QOS_DEFAULT would not).
+  fdds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile(options.profile, qos) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("no participant profile '" + options.profile + "' in " + file.string());
+  }
+  if (!options.name.empty()) qos.name(options.name);
+  apply_discovery_server_env(qos);
+  participant_ = factory->create_participant(options.domain_id, qos);
+  if (participant_ == nullptr) {
+    throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(options.domain_id) +
+                             " with profile '" + options.profile + "'");
+  }
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    factory->delete_participant(participant_);
+    throw std::runtime_error("cannot create DDS publisher/subscriber");
+  }
+  spdlog::debug("DDS participant '{}' on domain {} (profile {})", options.name, options.domain_id, options.profile);
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  if (participant_->delete_contained_entities() != ReturnCode_t::RETCODE_OK) {
+    spdlog::warn("DDS: could not delete all entities of the participant");
+  }
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic& Participant::topic(const std::string& name, fdds::TypeSupport type) {
+  if (auto it = topics_.find(name); it != topics_.end()) return *it->second;
+  const std::string type_name = type.get_type_name();
+  if (participant_->find_type(type_name).empty() && type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("cannot register DDS type " + type_name);
+  }
+  fdds::Topic* t = participant_->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  if (t == nullptr) throw std::runtime_error("cannot create DDS topic " + name);
+  topics_.emplace(name, t);
+  return *t;
+}
+
+}  // namespace spikeservo::dds

@@ -1,0 +1,166 @@
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_status_reporter.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/testing/domain_lease.hpp"
+#include "spikeservo/testing/shm_files.hpp"
+
+#include <gtest/gtest.h>
+#include <spikeservo/msg/CommandPubSubTypes.h>
+#include <spikeservo/msg/NodeStatusPubSubTypes.h>
+#include <spikeservo/msg/SourceSelectPubSubTypes.h>
+
+#include <chrono>
+#include <memory>
+
+namespace spikeservo::dds {
+namespace {
+
+using namespace std::chrono_literals;
+namespace wire = spikeservo::msg;
+
+class EndpointsTest : public ::testing::Test {
+ protected:
+  ParticipantOptions options(const std::string& name) const {
+    ParticipantOptions o;
+    o.domain_id = lease_.id();
+    o.name = name;
+    return o;
+  }
+  testing::DomainLease lease_;
+};
+
+TEST_F(EndpointsTest, StreamSamplesArriveInOrderAndWakeTheWaitSet) {
+  Participant a(options("a")), b(options("b"));
+  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+  Reader<wire::CommandPubSubType> reader(b, "rt/test/command", qos::kStream);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+
+  WaitSet ws;
+  ws.attach(reader.data_condition());
+  EXPECT_FALSE(ws.wait(20ms)) << "nothing written yet";
+
+  constexpr std::uint32_t kN = 200;
+  for (std::uint32_t k = 0; k < kN; ++k) {
+    wire::Command c;
+    c.step(k);
+    c.v_w().x(0.001 * k);
+    ASSERT_TRUE(writer.write(c));
+  }
+  std::uint32_t expected = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (expected < kN && std::chrono::steady_clock::now() < deadline) {
+    ws.wait(100ms);
+    wire::Command c;
+    while (reader.take(c)) {
+      ASSERT_EQ(c.step(), expected);
+      ASSERT_EQ(c.v_w().x(), 0.001 * expected);
+      ++expected;
+    }
+  }
+  EXPECT_EQ(expected, kN);
+}
+
+TEST_F(EndpointsTest, LatchedValueReachesALateJoiner) {
+  Participant a(options("a"));
+  Writer<wire::SourceSelectPubSubType> writer(a, std::string(topics::kSourceSelect), qos::kLatched);
+  wire::SourceSelect first, second;
+  first.source(1);
+  second.source(3);
+  writer.write(first);
+  writer.write(second);
+
+  Participant b(options("late"));
+  Reader<wire::SourceSelectPubSubType> reader(b, std::string(topics::kSourceSelect), qos::kLatched);
+  WaitSet ws;
+  ws.attach(reader.data_condition());
+  wire::SourceSelect got;
+  bool received = false;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (!received && std::chrono::steady_clock::now() < deadline) {
+    ws.wait(100ms);
+    received = reader.take(got);
+  }
+  ASSERT_TRUE(received);
+  EXPECT_EQ(got.source(), 3) << "only the newest value is latched";
+  EXPECT_FALSE(reader.take(got));
+}
+
+TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {
+  Participant a(options("a")), b(options("b"));
+  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+  NodeStatusReporter reporter(a, "node_a");
+  reporter.track(writer);
+  Reader<wire::CommandPubSubType> peer(b, "rt/test/command", qos::kStream);
+  Reader<wire::NodeStatusPubSubType> status(b, std::string(topics::kNodeStatus), qos::kLatched);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(status.wait_for_matched(1, 5s));
+  reporter.set_state(NodeState::Idle);
+  reporter.publish_now();
+
+  wire::NodeStatus got;
+  bool received = false;
+  for (int i = 0; i < 250 && !received; ++i) {
+    std::this_thread::sleep_for(20ms);
+    while (status.take(got)) received = got.state() == static_cast<std::uint8_t>(NodeState::Idle);
+  }
+  ASSERT_TRUE(received);
+  EXPECT_EQ(got.node(), "node_a");
+  ASSERT_EQ(got.endpoints().size(), 1U);
+  EXPECT_EQ(got.endpoints()[0].topic(), "rt/test/command");
+  EXPECT_TRUE(got.endpoints()[0].is_writer());
+  EXPECT_EQ(got.endpoints()[0].matched(), 1U);
+}
+
+TEST_F(EndpointsTest, DestroyingParticipantsLeavesNoSharedMemoryBehind) {
+  const auto before = testing::fastdds_shm_files();
+  {
+    Participant a(options("a")), b(options("b"));
+    Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+    Reader<wire::CommandPubSubType> reader(b, "rt/test/command", qos::kStream);
+    ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+    writer.write(wire::Command{});
+    EXPECT_GT(testing::fastdds_shm_files().size(), before.size()) << "the default profile uses shared memory";
+  }
+  auto after = testing::fastdds_shm_files();
+  for (const auto& f : after) {
+    EXPECT_TRUE(before.contains(f)) << "left behind: /dev/shm/" << f;
+    EXPECT_EQ(f.find("fast_datasharing"), std::string::npos) << "data-sharing must be off";
+  }
+}
+
+TEST_F(EndpointsTest, UnknownProfileIsAClearError) {
+  ParticipantOptions o = options("x");
+  o.profile = "no_such_profile";
+  try {
+    Participant p(o);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no participant profile 'no_such_profile'"), std::string::npos);
+  }
+}
+
+TEST_F(EndpointsTest, LoopbackUdpProfileAlsoConnects) {
+  ParticipantOptions oa = options("a"), ob = options("b");
+  oa.profile = ob.profile = "spikeservo_loopback_udp";
+  Participant a(oa), b(ob);
+  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+  Reader<wire::CommandPubSubType> reader(b, "rt/test/command", qos::kStream);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  wire::Command c;
+  c.step(77);
+  writer.write(c);
+  wire::Command got;
+  bool received = false;
+  for (int i = 0; i < 250 && !received; ++i) {
+    std::this_thread::sleep_for(10ms);
+    received = reader.take(got);
+  }
+  ASSERT_TRUE(received);
+  EXPECT_EQ(got.step(), 77U);
+}
+
+}  // namespace
+}  // namespace spikeservo::dds

@@ -1,0 +1,120 @@
+#pragma once
+// Domain types shared by the service cores. They mirror the IDL messages but are plain C++ with
+// Eigen members; cores never see generated DDS types (conversion: spikeservo/msgs/adapters.hpp).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace spikeservo {
+
+enum class CommandSource : std::uint8_t { None = 0, Expert = 1, Snn = 2, External = 3 };
+
+std::string_view to_string(CommandSource source);
+// Accepts "none", "expert", "snn", "external" (case-sensitive, as typed on the command line).
+std::optional<CommandSource> parse_command_source(std::string_view text);
+
+struct VelocityCommand {
+  std::uint32_t episode_id = 0;
+  std::uint32_t step = 0;
+  CommandSource source = CommandSource::None;
+  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();  // [m/s], world frame
+  double yaw_rate_radps = 0.0;                    // about +z_W, counter-clockwise positive
+};
+
+// Rigid-body truth of the vehicle.
+struct BodyState {
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();      // centre of mass in W [m]
+  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();      // [m/s], expressed in W
+  Eigen::Quaterniond q_WB = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d omega_B = Eigen::Vector3d::Zero();  // [rad/s], expressed in B
+};
+
+// Everything State(k) carries; see idl/spikeservo/msg/State.idl for field semantics.
+struct VehicleState {
+  std::uint32_t episode_id = 0;
+  std::uint32_t step = 0;
+  double sim_time_s = 0.0;
+  BodyState body;
+  CommandSource active_source = CommandSource::None;
+  CommandSource applied_source = CommandSource::None;
+  Eigen::Vector3d applied_v_W = Eigen::Vector3d::Zero();
+  double applied_yaw_rate_radps = 0.0;
+  std::array<double, 4> motor_pwm{};
+  std::array<double, 4> rotor_speed_radps{};
+  bool crashed = false;
+  bool out_of_bounds = false;
+  bool watchdog_active = false;
+  std::uint32_t missed_deadlines = 0;
+  std::uint32_t rejected_commands = 0;
+};
+
+struct InitialPose {
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // [m]
+  double yaw_rad = 0.0;                           // about +z_W; the vehicle starts level and at rest
+};
+
+struct EpisodeRequest {
+  std::uint32_t episode_id = 0;
+  std::uint64_t seed = 0;
+  InitialPose pose;
+  std::uint32_t num_steps = 0;
+  CommandSource source = CommandSource::Expert;  // None = keep the latched selection
+};
+
+enum class EpisodeEvent : std::uint8_t { Started = 1, Finished = 2 };
+enum class EpisodeOutcome : std::uint8_t {
+  None = 0, Completed = 1, Crashed = 2, OutOfBounds = 3, Aborted = 4, Rejected = 5
+};
+std::string_view to_string(EpisodeOutcome outcome);
+
+struct EpisodeStatus {
+  std::uint32_t episode_id = 0;
+  std::uint64_t seed = 0;
+  EpisodeEvent event = EpisodeEvent::Started;
+  EpisodeOutcome outcome = EpisodeOutcome::None;
+  std::string reason;
+  std::uint32_t steps_completed = 0;
+  std::uint32_t missed_deadlines = 0;
+  std::uint32_t rejected_commands = 0;
+  double sim_time_s = 0.0;
+  double wall_time_s = 0.0;
+  Eigen::Vector3d final_p_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d final_v_W = Eigen::Vector3d::Zero();
+};
+
+struct SourceSelect {
+  static constexpr std::int64_t kNextStep = -1;
+  CommandSource source = CommandSource::Expert;
+  std::uint32_t episode_id = 0;           // with a scheduled step: 0 = whichever episode is running
+  std::int64_t effective_step = kNextStep;
+  std::string requested_by;
+};
+
+// The camera's 6-D observation o = [q, dx, dy, s, gx, gy] plus detection details (docs/features.md).
+struct FeatureVector {
+  std::uint32_t episode_id = 0;
+  std::uint32_t step = 0;
+  std::array<float, 6> o{};  // q, dx, dy, s, gx, gy
+  bool visible = false;
+  std::uint32_t frames_since_seen = 0;
+  std::array<float, 8> corners_px{};
+  double compute_time_s = 0.0;
+};
+
+struct SnnTelemetrySample {
+  std::uint32_t episode_id = 0;
+  std::uint32_t step = 0;
+  float mean_rate = 0.0F;
+  std::uint32_t spike_count = 0;
+  std::uint32_t weights_version = 0;
+  std::array<float, 3> v_cmd{};
+  double compute_time_s = 0.0;
+};
+
+}  // namespace spikeservo

@@ -1,0 +1,47 @@
+#pragma once
+// to_msg / from_msg: the only code that knows both the domain types and the generated IDL types.
+// from_msg returns std::nullopt for a message whose enumerated fields hold unknown values; range
+// and finiteness checks belong to the consumer, which knows its limits.
+
+#include "spikeservo/common/types.hpp"
+
+#include <spikeservo/msg/Command.h>
+#include <spikeservo/msg/EpisodeRequest.h>
+#include <spikeservo/msg/EpisodeStatus.h>
+#include <spikeservo/msg/Features.h>
+#include <spikeservo/msg/SnnTelemetry.h>
+#include <spikeservo/msg/SourceSelect.h>
+#include <spikeservo/msg/State.h>
+
+#include <optional>
+
+namespace spikeservo::msgs {
+
+std::optional<CommandSource> source_from_wire(std::uint8_t value);
+std::uint8_t source_to_wire(CommandSource source);
+
+spikeservo::msg::Command to_msg(const VelocityCommand& c);
+std::optional<VelocityCommand> from_msg(const spikeservo::msg::Command& m);
+// In-place form for hot loops: reuses `out`'s storage.
+void to_msg(const VelocityCommand& c, spikeservo::msg::Command& out);
+
+spikeservo::msg::State to_msg(const VehicleState& s);
+void to_msg(const VehicleState& s, spikeservo::msg::State& out);
+std::optional<VehicleState> from_msg(const spikeservo::msg::State& m);
+
+spikeservo::msg::EpisodeRequest to_msg(const EpisodeRequest& r);
+std::optional<EpisodeRequest> from_msg(const spikeservo::msg::EpisodeRequest& m);
+
+spikeservo::msg::EpisodeStatus to_msg(const EpisodeStatus& s);
+std::optional<EpisodeStatus> from_msg(const spikeservo::msg::EpisodeStatus& m);
+
+spikeservo::msg::SourceSelect to_msg(const SourceSelect& s);
+std::optional<SourceSelect> from_msg(const spikeservo::msg::SourceSelect& m);
+
+spikeservo::msg::Features to_msg(const FeatureVector& f);
+FeatureVector from_msg(const spikeservo::msg::Features& m);
+
+spikeservo::msg::SnnTelemetry to_msg(const SnnTelemetrySample& t);
+SnnTelemetrySample from_msg(const spikeservo::msg::SnnTelemetry& m);
+
+}  // namespace spikeservo::msgs

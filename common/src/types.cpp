@@ -1,0 +1,34 @@
+#include "spikeservo/common/types.hpp"
+
+namespace spikeservo {
+
+std::string_view to_string(CommandSource source) {
+  switch (source) {
+    case CommandSource::None: return "none";
+    case CommandSource::Expert: return "expert";
+    case CommandSource::Snn: return "snn";
+    case CommandSource::External: return "external";
+  }
+  return "invalid";
+}
+
+std::optional<CommandSource> parse_command_source(std::string_view text) {
+  for (auto s : {CommandSource::None, CommandSource::Expert, CommandSource::Snn, CommandSource::External}) {
+    if (text == to_string(s)) return s;
+  }
+  return std::nullopt;
+}
+
+std::string_view to_string(EpisodeOutcome outcome) {
+  switch (outcome) {
+    case EpisodeOutcome::None: return "none";
+    case EpisodeOutcome::Completed: return "completed";
+    case EpisodeOutcome::Crashed: return "crashed";
+    case EpisodeOutcome::OutOfBounds: return "out_of_bounds";
+    case EpisodeOutcome::Aborted: return "aborted";
+    case EpisodeOutcome::Rejected: return "rejected";
+  }
+  return "invalid";
+}
+
+}  // namespace spikeservo

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs every Debian package spikeservo needs. Idempotent and non-interactive: packages that are
+# already installed are skipped, so a second run costs one dpkg query.
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  # DDS: Fast DDS 2.9 runtime + headers, its IDL code generator (Java) and CLI tools (shm clean,
+  # discovery server). fastrtps' CMake config needs OpenSSL.
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless libssl-dev
+  # maths, physics, vision
+  libeigen3-dev libbullet-dev libopencv-dev libopencv-contrib-dev
+  # CLI, logging, config, JSON
+  libcli11-dev libspdlog-dev libyaml-cpp-dev nlohmann-json3-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # scripts: process control, JSON in shell, network namespaces
+  procps psmisc iproute2 python3
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "setup: installing ${#missing[@]} packages: ${missing[*]}"
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "setup: need root or sudo to install packages" >&2; exit 1; }
+  sudo_cmd=(sudo)
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"
