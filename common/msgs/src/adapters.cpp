@@ -98,6 +98,7 @@ void to_msg(const VehicleState& s, wire::State& m) {
   m.applied_yaw_rate_radps(s.applied_yaw_rate_radps);
   m.motor_pwm(s.motor_pwm);
   m.rotor_speed_radps(s.rotor_speed_radps);
+  m.terminal(s.terminal);
   m.crashed(s.crashed);
   m.out_of_bounds(s.out_of_bounds);
   m.watchdog_active(s.watchdog_active);
@@ -129,6 +130,7 @@ std::optional<VehicleState> from_msg(const wire::State& m) {
   s.applied_yaw_rate_radps = m.applied_yaw_rate_radps();
   s.motor_pwm = m.motor_pwm();
   s.rotor_speed_radps = m.rotor_speed_radps();
+  s.terminal = m.terminal();
   s.crashed = m.crashed();
   s.out_of_bounds = m.out_of_bounds();
   s.watchdog_active = m.watchdog_active();

@@ -23,6 +23,7 @@ TEST(AdaptersTest, VehicleStateRoundTripsBitForBit) {
   s.motor_pwm = {1, 2, 3, 65535};
   s.rotor_speed_radps = {1900.5, 1901.25, 1902, 3052};
   s.crashed = true;
+  s.terminal = true;
   s.watchdog_active = true;
   s.missed_deadlines = 3;
   s.rejected_commands = 2;
@@ -38,6 +39,7 @@ TEST(AdaptersTest, VehicleStateRoundTripsBitForBit) {
   EXPECT_EQ(back->motor_pwm, s.motor_pwm);
   EXPECT_EQ(back->rotor_speed_radps, s.rotor_speed_radps);
   EXPECT_TRUE(back->crashed);
+  EXPECT_TRUE(back->terminal);
   EXPECT_FALSE(back->out_of_bounds);
   EXPECT_TRUE(back->watchdog_active);
   EXPECT_EQ(back->missed_deadlines, 3U);

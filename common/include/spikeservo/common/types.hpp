@@ -47,6 +47,7 @@ struct VehicleState {
   double applied_yaw_rate_radps = 0.0;
   std::array<double, 4> motor_pwm{};
   std::array<double, 4> rotor_speed_radps{};
+  bool terminal = false;
   bool crashed = false;
   bool out_of_bounds = false;
   bool watchdog_active = false;
