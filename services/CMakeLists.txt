@@ -1,1 +1,3 @@
 add_subdirectory(physics)
+add_subdirectory(expert)
+add_subdirectory(harness)

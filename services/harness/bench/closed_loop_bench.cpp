@@ -1,0 +1,42 @@
+// In-process closed loop (physics + expert, no DDS): control steps per second.
+#include "spikeservo/common/initial_pose.hpp"
+#include "spikeservo/harness/in_process_harness.hpp"
+
+#include <benchmark/benchmark.h>
+#include <malloc.h>
+
+namespace spikeservo::harness {
+namespace {
+
+void BM_InProcessEpisode600(benchmark::State& state) {
+  const WorldConfig world;
+  const physics::PhysicsConfig physics;
+  const expert::ExpertConfig expert;
+  InProcessHarness h(world, physics, expert);
+  std::uint64_t seed = 0;
+  std::int64_t steps = 0;
+  for (auto _ : state) {
+    EpisodeRequest r;
+    r.episode_id = static_cast<std::uint32_t>(seed + 1);
+    r.pose = sample_initial_pose(seed++, world.task);
+    r.num_steps = 600;
+    const auto rec = h.run(r, {}, /*record=*/false);
+    steps += rec.status.steps_completed;
+    benchmark::DoNotOptimize(rec.status.final_p_W);
+  }
+  state.SetItemsProcessed(steps);
+  state.counters["control_steps_per_s"] = benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_InProcessEpisode600)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace spikeservo::harness
+
+int main(int argc, char** argv) {
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
