@@ -14,6 +14,7 @@ void init_logging(std::string_view node, std::string_view level) {
     throw std::invalid_argument("unknown log level '" + std::string(level) +
                                 "' (use trace, debug, info, warn, error, critical or off)");
   }
+  spdlog::drop(std::string(node));  // idempotent: a second call reconfigures
   auto logger = spdlog::stderr_color_mt(std::string(node));
   logger->set_pattern("[%H:%M:%S.%e] [%n] [%^%l%$] %v");
   logger->set_level(lvl);

@@ -49,9 +49,9 @@ std::string resolve_dds_profile(const std::string& flag) {
   return (env != nullptr && *env != '\0') ? std::string(env) : std::string("spikeservo_local");
 }
 
-int run_main(int argc, char** argv, const std::function<int(int, char**)>& body) {
+int run_main(const std::function<int()>& body) {
   try {
-    return body(argc, argv);
+    return body();
   } catch (const config::ConfigError& e) {
     std::fprintf(stderr, "config error: %s\n", e.what());
     return 2;

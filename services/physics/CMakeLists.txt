@@ -11,3 +11,10 @@ spikeservo_unit_test(physics_core_test
   DEPS spikeservo_physics_core)
 
 spikeservo_benchmark(physics_bench SOURCES bench/physics_bench.cpp DEPS spikeservo_physics_core)
+
+spikeservo_library(spikeservo_physics_node
+  SOURCES node/physics_node.cpp
+  PUBLIC_DEPS spikeservo_physics_core spikeservo_dds spikeservo_msg_adapters)
+target_include_directories(spikeservo_physics_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
+spikeservo_executable(spikeservo_physics SOURCES main.cpp DEPS spikeservo_physics_node)

@@ -46,6 +46,7 @@ EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<con
     if (sim_.check(cmd) == physics::CommandVerdict::Accept) {
       sim_.apply(cmd);
     } else {
+      sim_.note_rejected_command();
       sim_.apply_watchdog(physics::WatchdogCause::CommandRejected);
     }
   }

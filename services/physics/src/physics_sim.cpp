@@ -150,8 +150,7 @@ void PhysicsSim::apply(const VelocityCommand& cmd) {
 }
 
 void PhysicsSim::apply_watchdog(WatchdogCause cause, double since_command_s) {
-  if (cause == WatchdogCause::DeadlineMissed) ++missed_deadlines_;
-  if (cause == WatchdogCause::CommandRejected) ++rejected_commands_;
+  if (cause == WatchdogCause::DeadlineMissed || cause == WatchdogCause::CommandTimeout) ++missed_deadlines_;
   const double off_after = config_.mode == PhysicsMode::Lockstep ? config_.lockstep.motors_off_after_s
                                                                  : config_.realtime.motors_off_after_s;
   VelocitySetpoint sp;

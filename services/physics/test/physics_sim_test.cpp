@@ -171,8 +171,10 @@ TEST_F(PhysicsSimTest, WatchdogStepsAreCountedAndFlaggedInTheNextState) {
   EXPECT_TRUE(s1.watchdog_active);
   EXPECT_EQ(s1.applied_source, CommandSource::None);
   EXPECT_EQ(s1.missed_deadlines, 1U);
+  sim.note_rejected_command();
   sim.apply_watchdog(WatchdogCause::CommandRejected);
   const VehicleState& s2 = sim.begin_step();
+  EXPECT_EQ(s2.missed_deadlines, 1U) << "a rejection is not a missed deadline";
   EXPECT_EQ(s2.rejected_commands, 1U);
   sim.apply(command(sim, {0.1, 0, 0}));
   const VehicleState& s3 = sim.begin_step();

@@ -45,6 +45,6 @@ std::string resolve_dds_profile(const std::string& flag);
 
 // Runs a service body with uniform error reporting: config errors exit 2, runtime errors 1,
 // each with one clear line on stderr.
-int run_main(int argc, char** argv, const std::function<int(int, char**)>& body);
+int run_main(const std::function<int()>& body);
 
 }  // namespace spikeservo

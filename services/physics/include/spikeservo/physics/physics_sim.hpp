@@ -35,7 +35,12 @@ enum class CommandVerdict : std::uint8_t {
 };
 std::string_view to_string(CommandVerdict v);
 
-enum class WatchdogCause : std::uint8_t { DeadlineMissed, CommandRejected, CommandTimeout };
+enum class WatchdogCause : std::uint8_t {
+  DeadlineMissed,    // lockstep: no command for this step before the deadline (counted)
+  CommandRejected,   // lockstep: the active source's command was invalid (counted as rejected)
+  CommandTimeout,    // real time: the firmware watchdog tripped (counted as missed)
+  AwaitingFirst,     // real time: no command received yet this episode (hover, not counted)
+};
 
 // Firmware commander watchdog: what to do after `since_command_s` without a valid setpoint.
 enum class WatchdogStage : std::uint8_t { Normal, LevelHold, MotorsOff };
@@ -64,8 +69,11 @@ class PhysicsSim {
   // Integrates one control period with an accepted command.
   void apply(const VelocityCommand& cmd);
   // Integrates one control period without a valid command: zero velocity and level, or motors
-  // off once `since_command_s` exceeds the configured motors-off time.
+  // off once `since_command_s` exceeds the configured motors-off time. DeadlineMissed and
+  // CommandTimeout count as missed deadlines.
   void apply_watchdog(WatchdogCause cause, double since_command_s = 0.0);
+  // Counts a command from the active source that check() found Invalid.
+  void note_rejected_command() { ++rejected_commands_; }
 
   [[nodiscard]] bool running() const { return running_; }
   [[nodiscard]] const VehicleState& state() const { return state_; }

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Shows which services of a run directory are alive, then what they report over DDS.
+#
+#   deploy/status.sh [--run-dir D]
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+[ "${1:-}" = "--run-dir" ] && run_dir=$2
+[ -f "$run_dir/domain" ] && export SPIKESERVO_DOMAIN=$(cat "$run_dir/domain")
+any=0
+for f in "$run_dir"/*.pid; do
+  [ -e "$f" ] || continue
+  any=1
+  svc=$(basename "$f" .pid)
+  if pid=$(live_pid "$svc"); then echo "$svc: running (pid $pid)"; else echo "$svc: not running (stale pid file)"; fi
+done
+[ $any -eq 1 ] || echo "no services started from $run_dir"
+"$build_dir/bin/spikeservo" status --log-level error || true

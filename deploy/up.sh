@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Starts services, each as its own process, and returns once they have discovered each other.
+#
+#   deploy/up.sh [--run-dir D] [--timeout S] [service ...]     (default: physics expert)
+#
+# Logs and pid files go to the run directory (--run-dir, $SPIKESERVO_RUN_DIR, default run/).
+# The DDS domain is $SPIKESERVO_DOMAIN (else $ROS_DOMAIN_ID, else 0). Extra arguments for one
+# service come from $SPIKESERVO_ARGS_<SERVICE>, e.g.
+#   SPIKESERVO_ARGS_PHYSICS="--set lockstep.command_deadline_s=0.05" deploy/up.sh
+set -euo pipefail
+source "$(dirname "$0")/lib.sh"
+
+timeout=20
+services=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --run-dir) run_dir=$2; shift 2 ;;
+    --timeout) timeout=$2; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    -*) die "unknown option $1" ;;
+    *) is_service "$1" || die "unknown service '$1' (known: ${all_services[*]})"; services+=("$1"); shift ;;
+  esac
+done
+[ ${#services[@]} -gt 0 ] || services=("${all_services[@]}")
+export SPIKESERVO_RUN_DIR=$run_dir
+mkdir -p "$run_dir"
+domain_id > "$run_dir/domain"
+
+for svc in "${services[@]}"; do
+  bin="$build_dir/bin/spikeservo_$svc"
+  [ -x "$bin" ] || die "$bin is not built (run deploy/build.sh)"
+  if pid=$(live_pid "$svc"); then
+    say "$svc already running (pid $pid)"
+    continue
+  fi
+  var="SPIKESERVO_ARGS_$(echo "$svc" | tr '[:lower:]' '[:upper:]')"
+  read -r -a extra <<< "${!var:-}"
+  # setsid: a service outlives the shell that started it and ignores its Ctrl-C.
+  setsid "$bin" "${extra[@]}" >"$run_dir/$svc.log" 2>&1 </dev/null &
+  echo $! > "$run_dir/$svc.pid"
+  say "started $svc (pid $!, log $run_dir/$svc.log)"
+done
+
+wanted=$(IFS=,; echo "${services[*]}")
+if ! "$build_dir/bin/spikeservo" status --wait "$wanted" --timeout "$timeout" --quiet --log-level error; then
+  for svc in "${services[@]}"; do
+    echo "--- $run_dir/$svc.log (last lines)" >&2
+    tail -n 20 "$run_dir/$svc.log" >&2 || true
+  done
+  die "services did not connect within ${timeout} s (stop them with deploy/down.sh)"
+fi
+say "up: ${services[*]} on DDS domain $(domain_id), run dir $run_dir"

@@ -1,0 +1,51 @@
+#pragma once
+// DDS-free logic of the operator CLI: which peers a set of nodes still lacks, and the one-line
+// JSON summary of an episode.
+
+#include "spikeservo/common/types.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace spikeservo::cli {
+
+struct EndpointReport {
+  std::string topic;
+  bool is_writer = false;
+  std::uint32_t matched = 0;
+};
+
+struct NodeReport {
+  std::string node;
+  std::uint32_t pid = 0;
+  std::string host;
+  std::uint8_t state = 0;  // NodeStatus_Constants::STATE_*
+  std::uint32_t episode_id = 0;
+  std::uint32_t step = 0;
+  double uptime_s = 0.0;
+  std::string detail;
+  std::vector<EndpointReport> endpoints;
+};
+
+std::string_view node_state_name(std::uint8_t state);
+
+// What keeps `wanted` from being a connected service set: nodes not seen, and endpoints that have
+// matched fewer peers than the other wanted nodes offer on that topic. Empty = ready.
+std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, const std::vector<std::string>& wanted);
+
+struct EpisodeSummaryInput {
+  EpisodeRequest request;
+  EpisodeStatus status;
+  Eigen::Vector3d target_W = Eigen::Vector3d::Zero();
+  std::string transport;  // "dds" or "in-process"
+};
+
+// The JSON line `spikeservo episode` prints: episode, status, steps, final_error_m, final_pos_m,
+// missed_deadlines, rejected_commands, and context (seed, source, reason, timing).
+nlohmann::ordered_json episode_summary(const EpisodeSummaryInput& in);
+
+}  // namespace spikeservo::cli

@@ -1,0 +1,308 @@
+// spikeservo: the operator CLI. Talks to the running services over DDS (or runs the in-process
+// harness with --in-process). Exit codes: 0 success, 1 episode ended other than completed,
+// 2 bad usage or config, 3 nothing answered in time.
+
+#include "spikeservo/cli/cli_config.hpp"
+#include "spikeservo/cli/cli_core.hpp"
+#include "spikeservo/common/initial_pose.hpp"
+#include "spikeservo/common/logging.hpp"
+#include "spikeservo/common/service_options.hpp"
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_runtime.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/expert/expert_config.hpp"
+#include "spikeservo/harness/in_process_harness.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/physics/physics_config.hpp"
+
+#include <spdlog/spdlog.h>
+#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
+#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/NodeStatusPubSubTypes.h>
+#include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fmt/format.h>
+#include <iostream>
+#include <map>
+#include <thread>
+
+namespace spikeservo::cli {
+namespace {
+
+namespace wire = spikeservo::msg;
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+constexpr int kExitCompleted = 0;
+constexpr int kExitNotCompleted = 1;
+constexpr int kExitNoAnswer = 3;
+
+std::chrono::milliseconds ms(double seconds) { return std::chrono::milliseconds(static_cast<long long>(seconds * 1e3)); }
+
+int no_answer(const std::string& what) {
+  std::fprintf(stderr, "spikeservo: %s\n", what.c_str());
+  return kExitNoAnswer;
+}
+
+struct EpisodeArgs {
+  std::uint64_t seed = 0;
+  std::uint32_t steps = 600;
+  std::string source = "expert";
+  std::uint32_t episode_id = 0;
+  std::vector<double> pose;  // x y z, overrides the seeded sample
+  double timeout_s = 0.0;    // 0 = wait as long as physics is alive
+  bool in_process = false;
+  std::filesystem::path physics_config;
+  std::filesystem::path expert_config;
+};
+
+EpisodeRequest make_request(const EpisodeArgs& a, const WorldConfig& world) {
+  const auto source = parse_command_source(a.source);
+  if (!source) throw std::invalid_argument("--source must be expert, snn, external or none");
+  EpisodeRequest r;
+  r.seed = a.seed;
+  r.num_steps = a.steps;
+  r.source = *source;
+  r.pose = sample_initial_pose(a.seed, world.task);
+  if (!a.pose.empty()) {
+    if (a.pose.size() != 3) throw std::invalid_argument("--pose takes three numbers: x y z");
+    r.pose.p_W = {a.pose[0], a.pose[1], a.pose[2]};
+  }
+  // Any id unique among recent episodes will do: it only pairs the request with its status.
+  const auto now = static_cast<std::uint64_t>(Clock::now().time_since_epoch().count());
+  r.episode_id = a.episode_id != 0 ? a.episode_id
+                                   : static_cast<std::uint32_t>((now ^ (static_cast<std::uint64_t>(getpid()) << 20)) %
+                                                                2'000'000'000ULL) + 1;
+  return r;
+}
+
+int episode_in_process(const EpisodeArgs& a, const EpisodeRequest& r, const WorldConfig& world) {
+  const auto physics = config::load_file<physics::PhysicsConfig>(a.physics_config);
+  const auto expert = config::load_file<expert::ExpertConfig>(a.expert_config);
+  harness::InProcessHarness h(world, physics, expert);
+  const auto t0 = Clock::now();
+  auto rec = h.run(r, {}, /*record=*/false);
+  rec.status.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::cout << episode_summary({r, rec.status, world.task.target_W, "in-process"}).dump() << std::endl;
+  return rec.status.outcome == EpisodeOutcome::Completed ? kExitCompleted : kExitNotCompleted;
+}
+
+int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldConfig& world, const CliConfig& cfg,
+                     dds::NodeRuntime& rt) {
+  dds::Participant p(rt.participant);
+  dds::Writer<wire::EpisodeRequestPubSubType> request_writer(p, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest);
+  dds::Reader<wire::EpisodeStatusPubSubType> status_reader(p, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents);
+  const int domain = rt.participant.domain_id;
+  if (!request_writer.wait_for_matched(1, ms(cfg.connect_timeout_s)) ||
+      !status_reader.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
+    return no_answer(fmt::format("no physics service answered on DDS domain {} within {:.1f} s "
+                                 "(start the services with deploy/up.sh, or check SPIKESERVO_DOMAIN)",
+                                 domain, cfg.connect_timeout_s));
+  }
+  request_writer.write(msgs::to_msg(r));
+  if (!request_writer.wait_for_acknowledgments(ms(cfg.ack_timeout_s))) {
+    return no_answer(fmt::format("physics did not acknowledge episode {} within {:.1f} s", r.episode_id, cfg.ack_timeout_s));
+  }
+  dds::WaitSet ws;
+  ws.attach(status_reader.data_condition()).attach(rt.shutdown->guard());
+  const auto t0 = Clock::now();
+  bool started = false;
+  wire::EpisodeStatus m;
+  for (;;) {
+    ws.wait(250ms);
+    while (status_reader.take(m)) {
+      if (m.episode_id() != r.episode_id) continue;
+      const auto s = msgs::from_msg(m);
+      if (!s) continue;
+      if (s->event == EpisodeEvent::Started) {
+        started = true;
+        spdlog::debug("episode {} started", r.episode_id);
+        continue;
+      }
+      std::cout << episode_summary({r, *s, world.task.target_W, "dds"}).dump() << std::endl;
+      return s->outcome == EpisodeOutcome::Completed ? kExitCompleted : kExitNotCompleted;
+    }
+    const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (rt.shutdown->requested()) {
+      return no_answer(fmt::format("interrupted; episode {} keeps running on physics", r.episode_id));
+    }
+    if (!started && elapsed > cfg.start_timeout_s) {
+      return no_answer(fmt::format("physics did not start episode {} within {:.1f} s", r.episode_id, cfg.start_timeout_s));
+    }
+    if (request_writer.matched_count() == 0) return no_answer("physics went away during the episode");
+    if (a.timeout_s > 0.0 && elapsed > a.timeout_s) {
+      return no_answer(fmt::format("episode {} did not finish within {:.1f} s", r.episode_id, a.timeout_s));
+    }
+  }
+}
+
+struct SelectArgs {
+  std::string source;
+  std::int64_t at_step = SourceSelect::kNextStep;
+  std::uint32_t episode_id = 0;
+};
+
+int select_source(const SelectArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
+  const auto source = parse_command_source(a.source);
+  if (!source || *source == CommandSource::None) throw std::invalid_argument("select takes expert, snn or external");
+  if (a.at_step < SourceSelect::kNextStep) throw std::invalid_argument("--at-step must be >= 0");
+  dds::Participant p(rt.participant);
+  dds::Writer<wire::SourceSelectPubSubType> writer(p, std::string(dds::topics::kSourceSelect), dds::qos::kLatched);
+  if (!writer.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
+    return no_answer(fmt::format("no physics service answered on DDS domain {} within {:.1f} s",
+                                 rt.participant.domain_id, cfg.connect_timeout_s));
+  }
+  SourceSelect sel{*source, a.episode_id, a.at_step, fmt::format("cli:pid {}", getpid())};
+  writer.write(msgs::to_msg(sel));
+  if (!writer.wait_for_acknowledgments(ms(cfg.ack_timeout_s))) {
+    return no_answer("physics did not acknowledge the source selection");
+  }
+  nlohmann::ordered_json j;
+  j["selected"] = std::string(to_string(*source));
+  j["effective_step"] = a.at_step;
+  j["episode_id"] = a.episode_id;
+  std::cout << j.dump() << std::endl;
+  return 0;
+}
+
+NodeReport from_wire(const wire::NodeStatus& m) {
+  NodeReport n{m.node().to_string(), m.pid(),        m.host().to_string(), m.state(),
+               m.episode_id(),     m.step(),       m.uptime_s(),         m.detail().to_string(),
+               {}};
+  for (const auto& e : m.endpoints()) n.endpoints.push_back({e.topic().to_string(), e.is_writer(), e.matched()});
+  return n;
+}
+
+struct StatusArgs {
+  std::vector<std::string> wait_for;
+  double timeout_s = 20.0;
+  bool json = false;
+  bool quiet = false;
+};
+
+void print_status(const std::map<std::string, NodeReport>& nodes, const std::optional<EpisodeStatus>& last, bool json) {
+  if (json) {
+    nlohmann::ordered_json j = nlohmann::ordered_json::array();
+    for (const auto& [name, n] : nodes) {
+      nlohmann::ordered_json e = nlohmann::ordered_json::array();
+      for (const auto& ep : n.endpoints) e.push_back({{"topic", ep.topic}, {"writer", ep.is_writer}, {"matched", ep.matched}});
+      j.push_back({{"node", name}, {"pid", n.pid}, {"host", n.host}, {"state", std::string(node_state_name(n.state))},
+                   {"episode", n.episode_id}, {"step", n.step}, {"uptime_s", n.uptime_s}, {"detail", n.detail},
+                   {"endpoints", e}});
+    }
+    std::cout << j.dump() << std::endl;
+    return;
+  }
+  std::printf("%-14s %-8s %-14s %-9s %-10s %-6s %-9s %s\n", "NODE", "PID", "HOST", "STATE", "EPISODE", "STEP", "UPTIME",
+              "DETAIL");
+  for (const auto& [name, n] : nodes) {
+    std::printf("%-14s %-8u %-14s %-9s %-10u %-6u %-9s %s\n", name.c_str(), n.pid, n.host.c_str(),
+                std::string(node_state_name(n.state)).c_str(), n.episode_id, n.step,
+                fmt::format("{:.1f}s", n.uptime_s).c_str(), n.detail.c_str());
+  }
+  if (last) {
+    std::printf("last episode: %u %s (%s), %u steps\n", last->episode_id, std::string(to_string(last->outcome)).c_str(),
+                last->reason.c_str(), last->steps_completed);
+  }
+}
+
+int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
+  dds::Participant p(rt.participant);
+  dds::Reader<wire::NodeStatusPubSubType> nodes_reader(p, std::string(dds::topics::kNodeStatus), dds::qos::kLatched);
+  dds::Reader<wire::EpisodeStatusPubSubType> episodes_reader(p, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents);
+  dds::WaitSet ws;
+  ws.attach(nodes_reader.data_condition()).attach(rt.shutdown->guard());
+  std::map<std::string, NodeReport> nodes;
+  std::optional<EpisodeStatus> last;
+  const bool waiting = !a.wait_for.empty();
+  const auto deadline = Clock::now() + ms(waiting ? a.timeout_s : cfg.status_listen_s);
+  std::vector<std::string> missing;
+  while (!rt.shutdown->requested()) {
+    ws.wait(100ms);
+    wire::NodeStatus m;
+    while (nodes_reader.take(m)) nodes[m.node().to_string()] = from_wire(m);
+    wire::EpisodeStatus e;
+    while (episodes_reader.take(e)) {
+      if (auto s = msgs::from_msg(e); s && s->event == EpisodeEvent::Finished) last = s;
+    }
+    if (waiting) {
+      std::vector<NodeReport> seen;
+      for (const auto& [_, n] : nodes) seen.push_back(n);
+      missing = missing_wiring(seen, a.wait_for);
+      if (missing.empty()) break;
+    }
+    if (Clock::now() >= deadline) break;
+  }
+  if (waiting && !missing.empty()) {
+    std::string msg = fmt::format("services not connected on DDS domain {} after {:.1f} s:", rt.participant.domain_id,
+                                  a.timeout_s);
+    for (const auto& line : missing) msg += "\n  " + line;
+    return no_answer(msg);
+  }
+  if (nodes.empty()) return no_answer(fmt::format("no spikeservo services on DDS domain {}", rt.participant.domain_id));
+  if (!a.quiet) print_status(nodes, last, a.json);
+  return 0;
+}
+
+int run(int argc, char** argv) {
+  CLI::App app{"spikeservo: operate the spikeservo services over DDS"};
+  app.require_subcommand(1);
+  app.fallthrough();  // shared flags (--domain, --log-level, ...) may follow the subcommand
+  ServiceOptions options;
+  options.log_level = "warn";  // the CLI's output is its answer; keep the log quiet
+  add_service_options(app, options, "cli");
+
+  EpisodeArgs ep;
+  ep.physics_config = config_dir() / "physics.yaml";
+  ep.expert_config = config_dir() / "expert.yaml";
+  auto* episode_cmd = app.add_subcommand("episode", "run one episode and print one JSON line");
+  episode_cmd->add_option("--seed", ep.seed, "seed of the initial pose and the episode's randomness")->capture_default_str();
+  episode_cmd->add_option("--steps", ep.steps, "control steps")->capture_default_str()->check(CLI::Range(1U, 1000000U));
+  episode_cmd->add_option("--source", ep.source, "expert|snn|external|none (none = keep the current selection)")
+      ->capture_default_str();
+  episode_cmd->add_option("--episode-id", ep.episode_id, "episode id (default: unique)");
+  episode_cmd->add_option("--pose", ep.pose, "initial position x y z [m] instead of the seeded sample")->expected(3);
+  episode_cmd->add_option("--timeout", ep.timeout_s, "give up after this many seconds (0 = never)");
+  episode_cmd->add_flag("--in-process", ep.in_process, "run physics and expert in this process, without DDS");
+  episode_cmd->add_option("--physics-config", ep.physics_config, "physics config for --in-process")->capture_default_str();
+  episode_cmd->add_option("--expert-config", ep.expert_config, "expert config for --in-process")->capture_default_str();
+
+  SelectArgs sel;
+  auto* select_cmd = app.add_subcommand("select", "switch the command source physics obeys");
+  select_cmd->add_option("source", sel.source, "expert|snn|external")->required();
+  select_cmd->add_option("--at-step", sel.at_step, "switch exactly at this step instead of the next one");
+  select_cmd->add_option("--episode", sel.episode_id, "with --at-step: the episode (default: the running one)");
+
+  StatusArgs st;
+  auto* status_cmd = app.add_subcommand("status", "show the running services");
+  status_cmd->add_option("--wait", st.wait_for, "wait until these nodes are up and connected to each other")
+      ->delimiter(',');
+  status_cmd->add_option("--timeout", st.timeout_s, "with --wait: give up after this many seconds")->capture_default_str();
+  status_cmd->add_flag("--json", st.json, "print JSON");
+  status_cmd->add_flag("--quiet", st.quiet, "print nothing on success");
+
+  CLI11_PARSE(app, argc, argv);
+  init_logging("cli", options.log_level);
+  const auto cfg = options.load_config<CliConfig>();
+  const auto world = options.load_world();
+  if (episode_cmd->parsed()) {
+    const EpisodeRequest r = make_request(ep, world);
+    if (ep.in_process) return episode_in_process(ep, r, world);
+    dds::NodeRuntime rt = dds::make_node_runtime(options);
+    return episode_over_dds(ep, r, world, cfg, rt);
+  }
+  dds::NodeRuntime rt = dds::make_node_runtime(options);
+  if (select_cmd->parsed()) return select_source(sel, cfg, rt);
+  return status(st, cfg, rt);
+}
+
+}  // namespace
+}  // namespace spikeservo::cli
+
+int main(int argc, char** argv) {
+  return spikeservo::run_main([&] { return spikeservo::cli::run(argc, argv); });
+}

@@ -1,0 +1,61 @@
+#include "spikeservo/cli/cli_core.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace spikeservo::cli {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+
+NodeReport physics(std::uint32_t state_matched, std::uint32_t command_matched) {
+  return NodeReport{"physics", 1, "h", 1, 0, 0, 0, "",
+                    {{"rt/spikeservo/state", true, state_matched},
+                     {"rt/spikeservo/command", false, command_matched},
+                     {"rt/spikeservo/episode_request", false, 0}}};
+}
+NodeReport expert(std::uint32_t state_matched, std::uint32_t command_matched) {
+  return NodeReport{"expert", 2, "h", 1, 0, 0, 0, "",
+                    {{"rt/spikeservo/state", false, state_matched}, {"rt/spikeservo/command", true, command_matched}}};
+}
+
+TEST(MissingWiringTest, ReadyWhenEveryEndpointMatchedItsWantedPeers) {
+  EXPECT_TRUE(missing_wiring({physics(1, 1), expert(1, 1)}, {"physics", "expert"}).empty());
+  // Endpoints with no wanted peer (episode_request here) need no match.
+  EXPECT_TRUE(missing_wiring({physics(0, 0)}, {"physics"}).empty());
+}
+
+TEST(MissingWiringTest, NamesUnseenNodesAndHalfMatchedEndpoints) {
+  EXPECT_THAT(missing_wiring({physics(1, 1)}, {"physics", "expert"}), ElementsAre(HasSubstr("expert: not seen")));
+  const auto m = missing_wiring({physics(1, 0), expert(1, 1)}, {"physics", "expert"});
+  ASSERT_EQ(m.size(), 1U);
+  EXPECT_THAT(m[0], HasSubstr("physics: reader rt/spikeservo/command matched 0 of 1 peers"));
+}
+
+TEST(EpisodeSummaryTest, HasTheFieldsTheIssueNamesFirst) {
+  EpisodeSummaryInput in;
+  in.request.seed = 3;
+  in.request.source = CommandSource::Expert;
+  in.status.episode_id = 9;
+  in.status.outcome = EpisodeOutcome::Completed;
+  in.status.steps_completed = 600;
+  in.status.final_p_W = {2.0, 0.03, 0.84};
+  in.status.missed_deadlines = 1;
+  in.status.wall_time_s = 0.3;
+  in.target_W = {2.0, 0.0, 0.8};
+  const auto j = episode_summary(in);
+  std::vector<std::string> keys;
+  for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
+  ASSERT_GE(keys.size(), 7U);
+  EXPECT_THAT(std::vector(keys.begin(), keys.begin() + 7),
+              ElementsAre("episode", "status", "steps", "final_error_m", "final_pos_m", "missed_deadlines",
+                          "rejected_commands"));
+  EXPECT_EQ(j["status"], "completed");
+  EXPECT_NEAR(j["final_error_m"].get<double>(), 0.05, 1e-12);
+  EXPECT_NEAR(j["steps_per_s"].get<double>(), 2000.0, 1e-9);
+  EXPECT_EQ(j.dump().find('\n'), std::string::npos) << "one line";
+}
+
+}  // namespace
+}  // namespace spikeservo::cli

@@ -1,0 +1,309 @@
+#include "physics_node.hpp"
+
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_runtime.hpp"
+#include "spikeservo/dds/node_status_reporter.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/physics/physics_sim.hpp"
+
+#include <spdlog/spdlog.h>
+#include <spikeservo/msg/CommandPubSubTypes.h>
+#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
+#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <spikeservo/msg/StatePubSubTypes.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fmt/format.h>
+#include <optional>
+
+namespace spikeservo::physics {
+namespace {
+
+namespace wire = spikeservo::msg;
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+class PhysicsNode {
+ public:
+  PhysicsNode(dds::NodeRuntime& rt, const WorldConfig& world, const PhysicsConfig& cfg)
+      : shutdown_(*rt.shutdown),
+        cfg_(cfg),
+        participant_(rt.participant),
+        state_writer_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
+        status_writer_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
+        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
+        request_reader_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
+        select_reader_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched),
+        reporter_(participant_, "physics"),
+        sim_(world, cfg) {
+    for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
+             &state_writer_, &status_writer_, &command_reader_, &request_reader_, &select_reader_}) {
+      reporter_.track(*e);
+    }
+    idle_ws_.attach(request_reader_.data_condition()).attach(select_reader_.data_condition()).attach(shutdown_.guard());
+    step_ws_.attach(command_reader_.data_condition()).attach(shutdown_.guard());
+  }
+
+  void run() {
+    reporter_.set_state(dds::NodeState::Idle);
+    while (!shutdown_.requested()) {
+      reporter_.publish_if_due();
+      if (!pending_request_) {
+        drain_selections();
+        pending_request_ = take_request();
+      }
+      if (!pending_request_) {
+        idle_ws_.wait(dds::NodeStatusReporter::kPeriod);
+        continue;
+      }
+      const EpisodeRequest req = *pending_request_;
+      pending_request_.reset();
+      if (const auto why = sim_.check_request(req)) {
+        reject(req, *why);
+        continue;
+      }
+      run_episode(req);
+    }
+    reporter_.set_state(dds::NodeState::Stopping);
+    reporter_.publish_now();
+    spdlog::info("shutting down: {} episodes, {} steps", episodes_, total_steps_);
+  }
+
+ private:
+  std::optional<EpisodeRequest> take_request() {
+    wire::EpisodeRequest m;
+    while (request_reader_.take(m)) {
+      if (auto r = msgs::from_msg(m)) return r;
+      EpisodeRequest bad;
+      bad.episode_id = m.episode_id();
+      bad.seed = m.seed();
+      reject(bad, fmt::format("unknown source value {}", m.source()));
+    }
+    return std::nullopt;
+  }
+
+  void drain_selections() {
+    wire::SourceSelect m;
+    while (select_reader_.take(m)) {
+      if (auto s = msgs::from_msg(m)) {
+        sim_.submit_source_select(*s);
+      } else {
+        spdlog::warn("ignoring invalid SourceSelect (source {}, effective_step {})", m.source(), m.effective_step());
+      }
+    }
+  }
+
+  void publish_status(EpisodeStatus s) {
+    status_writer_.write(msgs::to_msg(s));
+  }
+
+  void reject(const EpisodeRequest& req, const std::string& why) {
+    spdlog::warn("rejecting episode {}: {}", req.episode_id, why);
+    EpisodeStatus s;
+    s.episode_id = req.episode_id;
+    s.seed = req.seed;
+    s.event = EpisodeEvent::Finished;
+    s.outcome = EpisodeOutcome::Rejected;
+    s.reason = why;
+    publish_status(s);
+  }
+
+  void run_episode(const EpisodeRequest& req) {
+    const auto t0 = Clock::now();
+    sim_.start(req);
+    ++episodes_;
+    reporter_.set_state(dds::NodeState::Running);
+    EpisodeStatus started;
+    started.episode_id = req.episode_id;
+    started.seed = req.seed;
+    started.event = EpisodeEvent::Started;
+    started.reason = "started";
+    publish_status(started);
+    spdlog::info("episode {} started: {} steps from [{:.3f}, {:.3f}, {:.3f}] m, source {}", req.episode_id,
+                 req.num_steps, req.pose.p_W.x(), req.pose.p_W.y(), req.pose.p_W.z(), to_string(sim_.active_source()));
+    rejected_logged_ = 0;
+    if (cfg_.mode == PhysicsMode::Lockstep) {
+      lockstep_loop();
+    } else {
+      realtime_loop();
+    }
+    total_steps_ += sim_.step();
+    // The terminal State carries the final position and why the episode ended.
+    msgs::to_msg(sim_.state(), state_msg_);
+    state_writer_.write(state_msg_);
+    EpisodeStatus done = sim_.finish_status();
+    done.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    publish_status(done);
+    spdlog::info("episode {} {}: {} ({} steps, {} missed deadlines, {} rejected, {:.0f} steps/s)", req.episode_id,
+                 to_string(done.outcome), done.reason, done.steps_completed, done.missed_deadlines,
+                 done.rejected_commands, done.steps_completed / std::max(done.wall_time_s, 1e-9));
+    reporter_.set_state(dds::NodeState::Idle);
+    reporter_.set_detail(fmt::format("episodes={} steps={} ignored_commands={}", episodes_, total_steps_, ignored_));
+    reporter_.publish_now();
+  }
+
+  // Between steps: selections take effect, a new request preempts, shutdown aborts.
+  bool boundary_checks() {
+    if (shutdown_.requested()) {
+      sim_.abort("shutdown requested");
+      return false;
+    }
+    drain_selections();
+    if (auto next = take_request()) {
+      sim_.abort(fmt::format("preempted by episode {}", next->episode_id));
+      pending_request_ = next;
+      return false;
+    }
+    reporter_.set_progress(sim_.request().episode_id, sim_.step());
+    reporter_.publish_if_due();
+    return true;
+  }
+
+  void publish_step() {
+    msgs::to_msg(sim_.begin_step(), state_msg_);
+    state_writer_.write(state_msg_);
+  }
+
+  enum class Answer { Accepted, Rejected, None };
+
+  // Consumes available commands; acts on the first that answers the current step.
+  Answer take_commands(bool any_step, VelocityCommand& out) {
+    wire::Command m;
+    Answer answer = Answer::None;
+    while (command_reader_.take(m)) {
+      const auto cmd = msgs::from_msg(m);
+      if (!cmd) {
+        ++ignored_;
+        continue;
+      }
+      std::string why;
+      switch (sim_.check(*cmd, &why, any_step)) {
+        case CommandVerdict::Accept:
+          out = *cmd;
+          answer = Answer::Accepted;
+          if (!any_step) return answer;  // lockstep: later samples belong to later steps
+          break;
+        case CommandVerdict::Invalid:
+          log_rejection(*cmd, why);
+          sim_.note_rejected_command();
+          if (!any_step) return Answer::Rejected;
+          break;
+        default:
+          ++ignored_;
+      }
+    }
+    return answer;
+  }
+
+  void log_rejection(const VelocityCommand& c, const std::string& why) {
+    if (++rejected_logged_ <= 10 || rejected_logged_ % 1000 == 0) {
+      spdlog::warn("rejected command from {} for step {}: {}{}", to_string(c.source), c.step, why,
+                   rejected_logged_ == 10 ? " (further rejections are logged every 1000th)" : "");
+    }
+  }
+
+  void lockstep_loop() {
+    const auto deadline_dt = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(cfg_.lockstep.command_deadline_s));
+    double since_command_s = 0.0;
+    while (sim_.running()) {
+      if (!boundary_checks()) return;
+      publish_step();
+      const auto deadline = Clock::now() + deadline_dt;
+      VelocityCommand cmd;
+      Answer answer = Answer::None;
+      for (;;) {
+        answer = take_commands(false, cmd);
+        if (answer != Answer::None || shutdown_.requested()) break;
+        if (!step_ws_.wait_until(deadline) && Clock::now() >= deadline) break;
+      }
+      if (shutdown_.requested() && answer == Answer::None) {
+        sim_.abort("shutdown requested");
+        return;
+      }
+      if (answer == Answer::Accepted) {
+        since_command_s = 0.0;
+        sim_.apply(cmd);
+        continue;
+      }
+      since_command_s += cfg_.control_period_s;
+      if (answer == Answer::None) {
+        spdlog::warn("no command from {} for step {} within {:.3f} s: watchdog (zero velocity)",
+                     to_string(sim_.active_source()), sim_.step(), cfg_.lockstep.command_deadline_s);
+      }
+      sim_.apply_watchdog(answer == Answer::Rejected ? WatchdogCause::CommandRejected : WatchdogCause::DeadlineMissed,
+                          since_command_s);
+    }
+  }
+
+  void realtime_loop() {
+    const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(cfg_.control_period_s));
+    auto next_tick = Clock::now();
+    std::optional<VelocityCommand> held;
+    auto last_command = Clock::now();
+    while (sim_.running()) {
+      if (!boundary_checks()) return;
+      publish_step();
+      next_tick += period;
+      while (Clock::now() < next_tick && !shutdown_.requested()) {
+        step_ws_.wait_until(next_tick);
+        VelocityCommand cmd;
+        if (take_commands(true, cmd) == Answer::Accepted) {
+          held = cmd;
+          last_command = Clock::now();
+        }
+      }
+      const double since = std::chrono::duration<double>(Clock::now() - last_command).count();
+      const WatchdogStage stage = watchdog_stage(since, cfg_.realtime.level_after_s, cfg_.realtime.motors_off_after_s);
+      if (stage == WatchdogStage::Normal && held) {
+        sim_.apply(*held);
+      } else {
+        sim_.apply_watchdog(stage == WatchdogStage::Normal ? WatchdogCause::AwaitingFirst : WatchdogCause::CommandTimeout,
+                            since);
+      }
+      if (Clock::now() > next_tick + period) next_tick = Clock::now();  // overrun: do not try to catch up
+    }
+  }
+
+  dds::ShutdownSignal& shutdown_;
+  const PhysicsConfig& cfg_;
+  dds::Participant participant_;
+  dds::Writer<wire::StatePubSubType> state_writer_;
+  dds::Writer<wire::EpisodeStatusPubSubType> status_writer_;
+  dds::Reader<wire::CommandPubSubType> command_reader_;
+  dds::Reader<wire::EpisodeRequestPubSubType> request_reader_;
+  dds::Reader<wire::SourceSelectPubSubType> select_reader_;
+  dds::NodeStatusReporter reporter_;
+  dds::WaitSet idle_ws_;
+  dds::WaitSet step_ws_;
+  PhysicsSim sim_;
+  wire::State state_msg_;  // reused: no allocation per step
+  std::optional<EpisodeRequest> pending_request_;
+  std::uint64_t episodes_ = 0;
+  std::uint64_t total_steps_ = 0;
+  std::uint64_t ignored_ = 0;
+  std::uint64_t rejected_logged_ = 0;
+};
+
+}  // namespace
+
+int run_physics_node(const ServiceOptions& options) {
+  const auto world = options.load_world();
+  const auto cfg = options.load_config<PhysicsConfig>();
+  if (options.print_config) {
+    std::printf("%s\n", config::to_yaml_string(cfg).c_str());
+    return 0;
+  }
+  dds::NodeRuntime rt = dds::make_node_runtime(options);
+  spdlog::info("mode {}, control period {:.3f} s, physics {:.0f} Hz, lockstep deadline {:.3f} s", to_string(cfg.mode),
+               cfg.control_period_s, cfg.physics_rate_hz, cfg.lockstep.command_deadline_s);
+  PhysicsNode node(rt, world, cfg);
+  node.run();
+  return 0;
+}
+
+}  // namespace spikeservo::physics
