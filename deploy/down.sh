@@ -42,7 +42,5 @@ for entry in "${pids[@]}"; do
 done
 for svc in "${services[@]}"; do rm -f "$run_dir/$svc.pid"; done
 
-# A killed process leaves its segments behind; this removes only segments nobody holds.
-if command -v fastdds >/dev/null; then
-  fastdds shm clean >/dev/null 2>&1 || true
-fi
+# A killed process leaves its shared memory behind; remove what no live process holds.
+bash "$(dirname "$0")/shm_clean.sh" || true

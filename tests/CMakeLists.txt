@@ -1,1 +1,10 @@
+# Multi-process tests: real binaries over real DDS, one DDS domain per test process.
 add_subdirectory(support)
+
+spikeservo_unit_test(lockstep_test
+  SOURCES lockstep_test.cpp
+  DEPS spikeservo_test_support spikeservo_harness spikeservo_dds spikeservo_msg_adapters nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 180)
+# The tests start these binaries through deploy/up.sh.
+add_dependencies(lockstep_test spikeservo spikeservo_physics spikeservo_expert)

@@ -108,6 +108,9 @@
       </rtps>
     </participant>
 
+    <!-- Every reliable writer heartbeats every 50 ms (default 3 s): readers acknowledge on
+         heartbeats, so wait_for_acknowledgments() and loss repair take at most ~50 ms. -->
+
     <!-- stream: one sample per control step (state, command, features, snn_telemetry). Every step
          must arrive, in order; lockstep paces the writer, and 1024 samples of history let a slow
          recorder catch up without ever blocking physics. -->
@@ -150,6 +153,9 @@
         <durability><kind>VOLATILE</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="request_reader">
       <topic>
@@ -173,6 +179,9 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="events_reader">
       <topic>
@@ -196,6 +205,9 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="latched_reader">
       <topic>

@@ -10,6 +10,8 @@
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <memory>
 
@@ -114,20 +116,19 @@ TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {
 }
 
 TEST_F(EndpointsTest, DestroyingParticipantsLeavesNoSharedMemoryBehind) {
-  const auto before = testing::fastdds_shm_files();
+  std::set<std::string> ours;
   {
     Participant a(options("a")), b(options("b"));
     Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
     Reader<wire::CommandPubSubType> reader(b, "rt/test/command", qos::kStream);
     ASSERT_TRUE(writer.wait_for_matched(1, 5s));
     writer.write(wire::Command{});
-    EXPECT_GT(testing::fastdds_shm_files().size(), before.size()) << "the default profile uses shared memory";
+    ours = testing::fastdds_shm_files_mapped_by(getpid());
+    ASSERT_FALSE(ours.empty()) << "the default profile uses shared memory";
+    for (const auto& f : ours) EXPECT_EQ(f.find("fast_datasharing"), std::string::npos) << "data-sharing must be off";
   }
-  auto after = testing::fastdds_shm_files();
-  for (const auto& f : after) {
-    EXPECT_TRUE(before.contains(f)) << "left behind: /dev/shm/" << f;
-    EXPECT_EQ(f.find("fast_datasharing"), std::string::npos) << "data-sharing must be off";
-  }
+  // Fast DDS may keep unlinked segments mapped until exit; what matters is that the files are gone.
+  for (const auto& f : testing::existing_shm_files(ours)) ADD_FAILURE() << "left behind: /dev/shm/" << f;
 }
 
 TEST_F(EndpointsTest, UnknownProfileIsAClearError) {

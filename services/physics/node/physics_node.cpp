@@ -181,7 +181,10 @@ class PhysicsNode {
         continue;
       }
       std::string why;
-      switch (sim_.check(*cmd, &why, any_step)) {
+      const CommandVerdict verdict = sim_.check(*cmd, &why, any_step);
+      spdlog::debug("step {}: command from {} for episode {} step {}: {}", sim_.step(), to_string(cmd->source),
+                   cmd->episode_id, cmd->step, to_string(verdict));
+      switch (verdict) {
         case CommandVerdict::Accept:
           out = *cmd;
           answer = Answer::Accepted;

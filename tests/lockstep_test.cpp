@@ -1,0 +1,417 @@
+// Multi-process tests: the real service binaries, started by deploy/up.sh, over real DDS on a
+// DDS domain of each test's own. See tests/support/service_set.hpp for cleanup guarantees.
+
+#include "spikeservo/common/initial_pose.hpp"
+#include "spikeservo/common/paths.hpp"
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/harness/in_process_harness.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/testing/service_set.hpp"
+#include "spikeservo/testing/shm_files.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <signal.h>
+#include <spikeservo/msg/CommandPubSubTypes.h>
+#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
+#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/NodeStatusPubSubTypes.h>
+#include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <spikeservo/msg/StatePubSubTypes.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <future>
+#include <optional>
+
+namespace spikeservo {
+namespace {
+
+using namespace std::chrono_literals;
+using ::testing::HasSubstr;
+namespace wire = spikeservo::msg;
+using testing::ServiceSet;
+
+// The test's own DDS participant: sees every State, can act as the EXTERNAL source.
+class TestClient {
+ public:
+  explicit TestClient(int domain)
+      : participant_(options(domain)),
+        states_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
+        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
+        nodes_(participant_, std::string(dds::topics::kNodeStatus), dds::qos::kLatched),
+        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
+        requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
+        selects_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched) {
+    ws_.attach(states_.data_condition());
+  }
+
+  // Waits until physics reports that its endpoint on `topic` matched at least `n` peers, so
+  // samples published from now on reach this client (matching is not symmetric in time).
+  bool physics_matched(std::string_view topic, bool writer, std::uint32_t n, std::chrono::seconds timeout = 10s) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      wire::NodeStatus m;
+      while (nodes_.take(m)) {
+        if (m.node().to_string() != "physics") continue;
+        for (const auto& e : m.endpoints()) {
+          if (e.topic().to_string() == topic && e.is_writer() == writer) physics_endpoint_[std::string(topic)] = e.matched();
+        }
+      }
+      if (physics_endpoint_[std::string(topic)] >= n) return true;
+      std::this_thread::sleep_for(20ms);
+    }
+    return false;
+  }
+
+  // The test's own writers must have matched physics too before it relies on them.
+  bool writers_matched(std::chrono::seconds timeout = 10s) {
+    const auto t = std::chrono::duration_cast<std::chrono::milliseconds>(timeout);
+    return commands_.wait_for_matched(1, t) && requests_.wait_for_matched(1, t) && selects_.wait_for_matched(1, t) &&
+           states_.wait_for_matched(1, t);
+  }
+
+  // Next State, waiting up to `timeout`.
+  std::optional<VehicleState> next_state(std::chrono::milliseconds timeout = 10000ms) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (states_.take(state_msg_)) return msgs::from_msg(state_msg_);
+      if (!ws_.wait_until(deadline) && std::chrono::steady_clock::now() >= deadline) return std::nullopt;
+    }
+  }
+
+  std::optional<EpisodeStatus> finished(std::uint32_t episode_id, std::chrono::seconds timeout = 30s) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      wire::EpisodeStatus m;
+      while (status_.take(m)) {
+        auto s = msgs::from_msg(m);
+        if (s && s->episode_id == episode_id && s->event == EpisodeEvent::Finished) return s;
+      }
+      std::this_thread::sleep_for(10ms);
+    }
+    return std::nullopt;
+  }
+
+  void command(const VelocityCommand& c) { commands_.write(msgs::to_msg(c)); }
+  bool select(const SourceSelect& s) {
+    selects_.write(msgs::to_msg(s));
+    return selects_.wait_for_acknowledgments(5000ms);
+  }
+  bool request(const EpisodeRequest& r) {
+    requests_.write(msgs::to_msg(r));
+    return requests_.wait_for_acknowledgments(5000ms);
+  }
+
+ private:
+  static dds::ParticipantOptions options(int domain) {
+    dds::ParticipantOptions o;
+    o.domain_id = domain;
+    o.name = "spikeservo/test";
+    return o;
+  }
+  dds::Participant participant_;
+  dds::Reader<wire::StatePubSubType> states_;
+  dds::Reader<wire::EpisodeStatusPubSubType> status_;
+  dds::Reader<wire::NodeStatusPubSubType> nodes_;
+  dds::Writer<wire::CommandPubSubType> commands_;
+  dds::Writer<wire::EpisodeRequestPubSubType> requests_;
+  dds::Writer<wire::SourceSelectPubSubType> selects_;
+  dds::WaitSet ws_;
+  wire::State state_msg_;
+  std::map<std::string, std::uint32_t> physics_endpoint_;
+};
+
+class LockstepTest : public ::testing::Test {
+ protected:
+  LockstepTest()
+      : world_(config::load_file<WorldConfig>(config_dir() / "world.yaml")),
+        physics_(config::load_file<physics::PhysicsConfig>(config_dir() / "physics.yaml")),
+        expert_(config::load_file<expert::ExpertConfig>(config_dir() / "expert.yaml")) {}
+
+  static nlohmann::json parse_line(const testing::CommandResult& r) {
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << "one JSON line: " << r.out << r.err;
+    return nlohmann::json::parse(r.out);
+  }
+
+  EpisodeRequest request(std::uint64_t seed, std::uint32_t steps, std::uint32_t id) const {
+    EpisodeRequest r;
+    r.episode_id = id;
+    r.seed = seed;
+    r.pose = sample_initial_pose(seed, world_.task);
+    r.num_steps = steps;
+    r.source = CommandSource::Expert;
+    return r;
+  }
+
+  WorldConfig world_;
+  physics::PhysicsConfig physics_;
+  expert::ExpertConfig expert_;
+};
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Every field physics computes, compared bit for bit.
+void expect_bit_identical(const VehicleState& dds, const VehicleState& ref) {
+  const std::uint32_t k = dds.step;
+  ASSERT_EQ(dds.step, ref.step);
+  ASSERT_EQ(dds.terminal, ref.terminal) << "step " << k;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(same_bits(dds.body.p_W[i], ref.body.p_W[i])) << "p_W step " << k;
+    ASSERT_TRUE(same_bits(dds.body.v_W[i], ref.body.v_W[i])) << "v_W step " << k;
+    ASSERT_TRUE(same_bits(dds.body.omega_B[i], ref.body.omega_B[i])) << "omega_B step " << k;
+    ASSERT_TRUE(same_bits(dds.applied_v_W[i], ref.applied_v_W[i])) << "applied_v_W step " << k;
+  }
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_TRUE(same_bits(dds.body.q_WB.coeffs()[i], ref.body.q_WB.coeffs()[i])) << "q_WB step " << k;
+    ASSERT_TRUE(same_bits(dds.motor_pwm[static_cast<std::size_t>(i)], ref.motor_pwm[static_cast<std::size_t>(i)]))
+        << "motor_pwm step " << k;
+    ASSERT_TRUE(same_bits(dds.rotor_speed_radps[static_cast<std::size_t>(i)],
+                          ref.rotor_speed_radps[static_cast<std::size_t>(i)]))
+        << "rotor speed step " << k;
+  }
+  ASSERT_TRUE(same_bits(dds.sim_time_s, ref.sim_time_s)) << "step " << k;
+  ASSERT_EQ(dds.active_source, ref.active_source) << "step " << k;
+  ASSERT_EQ(dds.applied_source, ref.applied_source) << "step " << k;
+  ASSERT_EQ(dds.watchdog_active, ref.watchdog_active) << "step " << k;
+}
+
+TEST_F(LockstepTest, FiveSeededEpisodesEndWithinFiveCentimetresWithNoMissedDeadlines) {
+  ServiceSet services({"physics", "expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
+  for (int seed = 1; seed <= 5; ++seed) {
+    const auto r = services.cli("episode --steps 600 --seed " + std::to_string(seed));
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const auto j = parse_line(r);
+    EXPECT_EQ(j["status"], "completed");
+    EXPECT_EQ(j["steps"], 600);
+    EXPECT_LT(j["final_error_m"].get<double>(), 0.05) << j.dump();
+    EXPECT_EQ(j["missed_deadlines"], 0);
+    EXPECT_EQ(j["rejected_commands"], 0);
+    EXPECT_EQ(j["transport"], "dds");
+  }
+}
+
+TEST_F(LockstepTest, MultiProcessRunIsBitIdenticalToTheInProcessRun) {
+  ServiceSet services({"physics", "expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 2)) << "physics must also see the test's reader";
+  ASSERT_TRUE(client.writers_matched());
+
+  const EpisodeRequest req = request(11, 300, 4242);
+  auto cli = std::async(std::launch::async, [&] {
+    return services.cli("episode --steps 300 --seed 11 --episode-id 4242");
+  });
+  std::vector<VehicleState> over_dds;
+  while (auto s = client.next_state()) {
+    if (s->episode_id != req.episode_id) continue;
+    over_dds.push_back(*s);
+    if (s->terminal) break;
+  }
+  const auto r = cli.get();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+
+  harness::InProcessHarness h(world_, physics_, expert_);
+  const auto ref = h.run(req);
+  ASSERT_EQ(over_dds.size(), ref.states.size());
+  ASSERT_EQ(over_dds.size(), 301U);
+  for (std::size_t i = 0; i < ref.states.size(); ++i) expect_bit_identical(over_dds[i], ref.states[i]);
+  EXPECT_TRUE(same_bits(parse_line(r)["final_pos_m"][0].get<double>(), ref.status.final_p_W.x()));
+}
+
+// The test is the EXTERNAL source. Physics hands over from the expert at a scheduled step, and
+// back to the expert at the very next step after a next-step selection reaches it.
+TEST_F(LockstepTest, SwitchingToAnExternalSourceTakesEffectAtExactlyTheNextStep) {
+  ServiceSet services({"physics", "expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 2));
+  ASSERT_TRUE(client.physics_matched(dds::topics::kCommand, false, 2));
+  ASSERT_TRUE(client.physics_matched(dds::topics::kSourceSelect, false, 1));
+  ASSERT_TRUE(client.writers_matched());
+
+  constexpr std::uint32_t kId = 777, kHandOver = 40, kHandBack = 80, kSteps = 120;
+  auto external = [](const VehicleState& s) {
+    return VelocityCommand{s.episode_id, s.step, CommandSource::External,
+                           {0.15, 0.1 * std::cos(0.2 * s.step), -0.05}, 0.0};
+  };
+  ASSERT_TRUE(client.select(SourceSelect{CommandSource::External, kId, kHandOver, "test"}));
+  ASSERT_TRUE(client.request(request(5, kSteps, kId)));
+
+  std::vector<VehicleState> states;
+  while (auto s = client.next_state()) {
+    if (s->episode_id != kId) continue;
+    states.push_back(*s);
+    if (s->terminal) break;
+    if (s->step == kHandBack) {
+      // Physics is waiting for this step's EXTERNAL command; the selection is acknowledged first.
+      ASSERT_TRUE(client.select(SourceSelect{CommandSource::Expert, 0, SourceSelect::kNextStep, "test"}));
+    }
+    client.command(external(*s));  // every source answers every State
+  }
+  const auto done = client.finished(kId);
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->outcome, EpisodeOutcome::Completed);
+  EXPECT_EQ(done->missed_deadlines, 0U) << services.log("physics");
+  ASSERT_EQ(states.size(), kSteps + 1);
+  for (const auto& s : states) {
+    if (s.terminal) continue;
+    const CommandSource want =
+        s.step < kHandOver ? CommandSource::Expert : s.step <= kHandBack ? CommandSource::External : CommandSource::Expert;
+    ASSERT_EQ(s.active_source, want) << "step " << s.step;
+    if (s.step > 0) {
+      const auto& prev = states[s.step - 1];
+      ASSERT_EQ(s.applied_source, prev.active_source) << "step " << s.step;
+      if (prev.active_source == CommandSource::External) {
+        ASSERT_EQ(s.applied_v_W, external(prev).v_W) << s.step;
+      }
+    }
+  }
+  // And the same episode in process, with the same handovers, matches bit for bit.
+  harness::InProcessHarness h(world_, physics_, expert_);
+  h.set_provider(CommandSource::External, external);
+  const std::vector<SourceSelect> schedule{{CommandSource::External, kId, kHandOver, "test"},
+                                           {CommandSource::Expert, kId, kHandBack + 1, "test"}};
+  const auto ref = h.run(request(5, kSteps, kId), schedule);
+  ASSERT_EQ(ref.states.size(), states.size());
+  for (std::size_t i = 0; i < states.size(); ++i) expect_bit_identical(states[i], ref.states[i]);
+}
+
+TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMissedDeadlines) {
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.05"}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  auto client = std::make_unique<TestClient>(services.domain());
+  ASSERT_TRUE(client->physics_matched(dds::topics::kState, true, 2));
+  const pid_t expert_pid = services.pid("expert");
+  const pid_t physics_pid = services.pid("physics");
+  const auto expert_shm = testing::fastdds_shm_files_mapped_by(expert_pid);
+  ASSERT_FALSE(expert_shm.empty());
+
+  constexpr std::uint32_t kSteps = 150, kKillAt = 30;
+  auto cli = std::async(std::launch::async, [&] {
+    return services.cli("episode --steps 150 --seed 3 --episode-id 31337");
+  });
+  std::vector<VehicleState> states;
+  while (auto s = client->next_state()) {
+    if (s->episode_id != 31337) continue;
+    states.push_back(*s);
+    if (s->step == kKillAt && !s->terminal) {
+      ASSERT_EQ(kill(expert_pid, SIGKILL), 0);
+    }
+    if (s->terminal) break;
+  }
+  const auto r = cli.get();
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const auto j = parse_line(r);
+  EXPECT_EQ(j["status"], "completed") << "the watchdog holds the vehicle; the episode runs to the end";
+  const int missed = j["missed_deadlines"].get<int>();
+  ASSERT_EQ(states.size(), kSteps + 1);
+  // The test sees States a little after physics publishes them, so the kill lands at or after
+  // step kKillAt. From the first step that ran on the watchdog, every later one must too.
+  std::uint32_t first_watchdog = kSteps;
+  for (std::uint32_t k = 1; k <= kSteps; ++k) {
+    if (states[k].watchdog_active) {
+      first_watchdog = k - 1;  // State(k) reports the interval [k-1, k]
+      break;
+    }
+  }
+  EXPECT_GE(first_watchdog, kKillAt);
+  EXPECT_LT(first_watchdog, kSteps - 20) << "the kill must take effect mid-episode";
+  EXPECT_EQ(missed, static_cast<int>(kSteps - first_watchdog));
+  for (std::uint32_t k = first_watchdog + 1; k <= kSteps; ++k) {
+    EXPECT_TRUE(states[k].watchdog_active) << k;
+    EXPECT_EQ(states[k].applied_source, CommandSource::None) << k;
+    EXPECT_EQ(states[k].applied_v_W, Eigen::Vector3d::Zero()) << k;
+  }
+  EXPECT_EQ(states.back().missed_deadlines, static_cast<std::uint32_t>(missed));
+  EXPECT_EQ(kill(physics_pid, 0), 0) << "physics keeps running";
+  EXPECT_THAT(services.log("physics"), HasSubstr("watchdog"));
+  const auto st = services.cli("status --json");
+  EXPECT_EQ(st.exit_code, 0) << st.err;
+  EXPECT_THAT(st.out, HasSubstr("\"node\":\"physics\""));
+
+  client.reset();  // it maps the killed expert's ports as a sender until it closes
+  const auto down = services.down();
+  EXPECT_EQ(down.exit_code, 0) << down.err;
+  for (const auto& f : testing::existing_shm_files(expert_shm)) ADD_FAILURE() << "left in /dev/shm: " << f;
+}
+
+TEST_F(LockstepTest, RealtimeWatchdogLevelsAfterHalfASecondAndStopsTheMotorsAfterTwo) {
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set mode=realtime"}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 2));
+  const pid_t expert_pid = services.pid("expert");
+  constexpr std::uint32_t kKillAt = 25;  // 1 s into the episode
+  const auto t0 = std::chrono::steady_clock::now();
+  auto cli = std::async(std::launch::async, [&] {
+    return services.cli("episode --steps 200 --seed 4 --episode-id 4444");
+  });
+  std::vector<VehicleState> states;
+  while (auto s = client.next_state()) {
+    if (s->episode_id != 4444) continue;
+    states.push_back(*s);
+    if (s->step == kKillAt && !s->terminal) kill(expert_pid, SIGKILL);
+    if (s->terminal) break;
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto j = parse_line(cli.get());
+  EXPECT_EQ(j["status"], "crashed") << "motors off after 2 s: the vehicle falls to the floor";
+  EXPECT_THAT(j["reason"].get<std::string>(), HasSubstr("floor"));
+  ASSERT_GT(states.size(), kKillAt + 60U);
+  const double period = physics_.control_period_s;
+  for (const auto& s : states) {
+    if (s.terminal || s.step <= kKillAt + 1) continue;
+    const double since = (s.step - kKillAt - 1) * period;  // lower bound on time since the last command
+    if (since > 0.5 + 2 * period) {
+      EXPECT_TRUE(s.watchdog_active) << s.step;
+    }
+    if (since > 2.0 + 2 * period) {
+      for (double pwm : s.motor_pwm) EXPECT_EQ(pwm, 0.0) << s.step;
+    }
+  }
+  // Paced to the wall clock: the simulated span took about as long in real time.
+  const double sim_s = states.back().sim_time_s;
+  EXPECT_GT(wall_s, 0.9 * sim_s);
+}
+
+TEST(CliTest, ExitsNonZeroWithAClearMessageWhenNothingAnswers) {
+  testing::DomainLease lease;  // a domain nobody else uses
+  const std::string env = "SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " ";
+  const std::string bin = (ServiceSet::build_dir() / "bin" / "spikeservo").string();
+  const auto ep = testing::run_command(env + bin + " episode --seed 1 --set connect_timeout_s=0.5", 30s);
+  EXPECT_EQ(ep.exit_code, 3);
+  EXPECT_THAT(ep.err, HasSubstr("no physics service answered on DDS domain " + std::to_string(lease.id())));
+  EXPECT_TRUE(ep.out.empty());
+  const auto sel = testing::run_command(env + bin + " select snn --set connect_timeout_s=0.5", 30s);
+  EXPECT_EQ(sel.exit_code, 3);
+  const auto st = testing::run_command(env + bin + " status --set status_listen_s=0.3", 30s);
+  EXPECT_EQ(st.exit_code, 3);
+  EXPECT_THAT(st.err, HasSubstr("no spikeservo services"));
+  const auto bad = testing::run_command(env + bin + " episode --source warp", 30s);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("--source"));
+}
+
+TEST(ServiceConfigTest, ABadConfigFileStopsTheServiceWithAClearMessage) {
+  char tmpl[] = "/tmp/spikeservo-badcfg-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string file = dir + "/physics.yaml";
+  testing::run_command("printf 'lockstep:\\n  command_deadline: 2\\n' > " + file);
+  const std::string bin = (ServiceSet::build_dir() / "bin" / "spikeservo_physics").string();
+  const auto r = testing::run_command(bin + " --config " + file, 30s);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(file + ":2: unknown key 'lockstep.command_deadline'"));
+  const auto o = testing::run_command(bin + " --set vehicle.mass_kg=-1", 30s);
+  EXPECT_EQ(o.exit_code, 2);
+  EXPECT_THAT(o.err, HasSubstr("vehicle.mass_kg: must be in"));
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace spikeservo

@@ -1,0 +1,74 @@
+#include "spikeservo/testing/service_set.hpp"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#ifndef SPIKESERVO_SOURCE_DIR
+#error "SPIKESERVO_SOURCE_DIR must be defined"
+#endif
+#ifndef SPIKESERVO_BUILD_DIR
+#error "SPIKESERVO_BUILD_DIR must be defined"
+#endif
+
+namespace spikeservo::testing {
+
+std::filesystem::path ServiceSet::source_dir() { return SPIKESERVO_SOURCE_DIR; }
+std::filesystem::path ServiceSet::build_dir() { return SPIKESERVO_BUILD_DIR; }
+
+ServiceSet::ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args) {
+  char tmpl[] = "/tmp/spikeservo-test-run-XXXXXX";
+  run_dir_ = mkdtemp(tmpl);
+  std::string cmd = env_prefix();
+  for (const auto& [svc, a] : args) {
+    std::string upper = svc;
+    for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    cmd += " SPIKESERVO_ARGS_" + upper + "=" + shell_quote(a);
+  }
+  cmd += " bash " + shell_quote((source_dir() / "deploy" / "up.sh").string());
+  for (const auto& s : services) cmd += " " + s;
+  up_ = run_command(cmd, std::chrono::seconds(60));
+}
+
+ServiceSet::~ServiceSet() {
+  down();
+  std::error_code ec;
+  std::filesystem::remove_all(run_dir_, ec);
+}
+
+std::string ServiceSet::env_prefix() const {
+  return "SPIKESERVO_DOMAIN=" + std::to_string(domain()) + " SPIKESERVO_RUN_DIR=" + shell_quote(run_dir_.string()) +
+         " SPIKESERVO_BUILD_DIR=" + shell_quote(build_dir().string()) +
+         " SPIKESERVO_EXIT_WITH_PID=" + std::to_string(getpid());
+}
+
+CommandResult ServiceSet::down() {
+  if (stopped_) return {};
+  stopped_ = true;
+  return run_command(env_prefix() + " bash " + shell_quote((source_dir() / "deploy" / "down.sh").string()),
+                     std::chrono::seconds(30));
+}
+
+pid_t ServiceSet::pid(const std::string& service) const {
+  std::ifstream f(run_dir_ / (service + ".pid"));
+  pid_t p = -1;
+  f >> p;
+  return p;
+}
+
+std::string ServiceSet::log(const std::string& service) const {
+  std::ifstream f(run_dir_ / (service + ".log"));
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+CommandResult ServiceSet::cli(const std::string& args, std::chrono::seconds timeout) const {
+  return run_command(env_prefix() + " " + shell_quote((build_dir() / "bin" / "spikeservo").string()) + " " + args,
+                     timeout);
+}
+
+}  // namespace spikeservo::testing
