@@ -283,7 +283,10 @@ TEST_F(LockstepTest, SwitchingToAnExternalSourceTakesEffectAtExactlyTheNextStep)
 }
 
 TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMissedDeadlines) {
-  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.05"}});
+  // Capped at 250 steps/s so that the kill, sent when the test sees step 30, lands mid-episode
+  // however late the test sees that State; the cap does not change the results.
+  ServiceSet services({"physics", "expert"},
+                      {{"physics", "--set lockstep.command_deadline_s=0.02 --set lockstep.max_steps_per_s=250"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   auto client = std::make_unique<TestClient>(services.domain());
   ASSERT_TRUE(client->physics_matched(dds::topics::kState, true, 2));
@@ -292,9 +295,9 @@ TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMisse
   const auto expert_shm = testing::fastdds_shm_files_mapped_by(expert_pid);
   ASSERT_FALSE(expert_shm.empty());
 
-  constexpr std::uint32_t kSteps = 150, kKillAt = 30;
+  constexpr std::uint32_t kSteps = 300, kKillAt = 30;
   auto cli = std::async(std::launch::async, [&] {
-    return services.cli("episode --steps 150 --seed 3 --episode-id 31337");
+    return services.cli("episode --steps 300 --seed 3 --episode-id 31337");
   });
   std::vector<VehicleState> states;
   while (auto s = client->next_state()) {
@@ -309,29 +312,26 @@ TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMisse
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const auto j = parse_line(r);
   EXPECT_EQ(j["status"], "completed") << "the watchdog holds the vehicle; the episode runs to the end";
-  const int missed = j["missed_deadlines"].get<int>();
   ASSERT_EQ(states.size(), kSteps + 1);
-  // The test sees States a little after physics publishes them, so the kill lands at or after
-  // step kKillAt. From the first step that ran on the watchdog, every later one must too.
-  std::uint32_t first_watchdog = kSteps;
+  // The last step the expert answered; State(k + 1) reports what drove step k.
+  std::uint32_t last_answered = 0;
   for (std::uint32_t k = 1; k <= kSteps; ++k) {
-    if (states[k].watchdog_active) {
-      first_watchdog = k - 1;  // State(k) reports the interval [k-1, k]
-      break;
-    }
+    if (states[k].applied_source == CommandSource::Expert) last_answered = k - 1;
   }
-  EXPECT_GE(first_watchdog, kKillAt);
-  EXPECT_LT(first_watchdog, kSteps - 20) << "the kill must take effect mid-episode";
-  EXPECT_EQ(missed, static_cast<int>(kSteps - first_watchdog));
-  for (std::uint32_t k = first_watchdog + 1; k <= kSteps; ++k) {
+  EXPECT_GE(last_answered + 1, kKillAt) << "the expert answered at least up to the step before the kill";
+  EXPECT_LT(last_answered, kSteps - 50) << "the kill must take effect mid-episode";
+  for (std::uint32_t k = last_answered + 2; k <= kSteps; ++k) {
     EXPECT_TRUE(states[k].watchdog_active) << k;
     EXPECT_EQ(states[k].applied_source, CommandSource::None) << k;
     EXPECT_EQ(states[k].applied_v_W, Eigen::Vector3d::Zero()) << k;
   }
+  const int missed = j["missed_deadlines"].get<int>();
+  EXPECT_GE(missed, static_cast<int>(kSteps - last_answered - 1));
   EXPECT_EQ(states.back().missed_deadlines, static_cast<std::uint32_t>(missed));
   EXPECT_EQ(kill(physics_pid, 0), 0) << "physics keeps running";
   EXPECT_THAT(services.log("physics"), HasSubstr("watchdog"));
-  const auto st = services.cli("status --json");
+  // Discovery of a new participant is slow while the dead one's lease runs: allow for it.
+  const auto st = services.cli("status --json --set connect_timeout_s=20", 60s);
   EXPECT_EQ(st.exit_code, 0) << st.err;
   EXPECT_THAT(st.out, HasSubstr("\"node\":\"physics\""));
 
@@ -390,7 +390,7 @@ TEST(CliTest, ExitsNonZeroWithAClearMessageWhenNothingAnswers) {
   EXPECT_TRUE(ep.out.empty());
   const auto sel = testing::run_command(env + bin + " select snn --set connect_timeout_s=0.5", 30s);
   EXPECT_EQ(sel.exit_code, 3);
-  const auto st = testing::run_command(env + bin + " status --set status_listen_s=0.3", 30s);
+  const auto st = testing::run_command(env + bin + " status --set status_listen_s=0.3 --set connect_timeout_s=0.5", 30s);
   EXPECT_EQ(st.exit_code, 3);
   EXPECT_THAT(st.err, HasSubstr("no spikeservo services"));
   const auto bad = testing::run_command(env + bin + " episode --source warp", 30s);

@@ -9,6 +9,7 @@ trim_thrust_base_to_hover: true  # use this model's hover PWM as the firmware th
 lockstep:
   command_deadline_s: 1.0   # wall-clock wait for Command(k) before the watchdog flies the step
   motors_off_after_s: 0.0   # simulated time without commands before the motors stop (0 = never)
+  max_steps_per_s: 0        # cap on wall-clock step rate (0 = as fast as the sources answer)
 
 realtime:                   # firmware commander watchdog
   level_after_s: 0.5

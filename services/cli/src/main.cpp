@@ -219,7 +219,11 @@ int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   std::map<std::string, NodeReport> nodes;
   std::optional<EpisodeStatus> last;
   const bool waiting = !a.wait_for.empty();
-  const auto deadline = Clock::now() + ms(waiting ? a.timeout_s : cfg.status_listen_s);
+  const auto start = Clock::now();
+  // Without --wait: listen status_listen_s, or up to connect_timeout_s while nothing has answered
+  // (discovery of a new participant can take a couple of seconds on a loaded machine).
+  const auto listen_until = start + ms(cfg.status_listen_s);
+  const auto give_up = start + ms(waiting ? a.timeout_s : std::max(cfg.status_listen_s, cfg.connect_timeout_s));
   std::vector<std::string> missing;
   while (!rt.shutdown->requested()) {
     ws.wait(100ms);
@@ -235,7 +239,8 @@ int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
       missing = missing_wiring(seen, a.wait_for);
       if (missing.empty()) break;
     }
-    if (Clock::now() >= deadline) break;
+    const auto now = Clock::now();
+    if (now >= give_up || (!waiting && !nodes.empty() && now >= listen_until)) break;
   }
   if (waiting && !missing.empty()) {
     std::string msg = fmt::format("services not connected on DDS domain {} after {:.1f} s:", rt.participant.domain_id,

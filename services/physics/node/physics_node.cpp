@@ -46,6 +46,7 @@ class PhysicsNode {
     }
     idle_ws_.attach(request_reader_.data_condition()).attach(select_reader_.data_condition()).attach(shutdown_.guard());
     step_ws_.attach(command_reader_.data_condition()).attach(shutdown_.guard());
+    pace_ws_.attach(shutdown_.guard());
   }
 
   void run() {
@@ -213,8 +214,14 @@ class PhysicsNode {
     const auto deadline_dt = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(cfg_.lockstep.command_deadline_s));
     double since_command_s = 0.0;
+    const auto start = Clock::now();
+    const double max_rate = cfg_.lockstep.max_steps_per_s;
     while (sim_.running()) {
       if (!boundary_checks()) return;
+      if (max_rate > 0.0) {
+        pace_ws_.wait_until(start + std::chrono::duration_cast<Clock::duration>(
+                                        std::chrono::duration<double>(sim_.step() / max_rate)));
+      }
       publish_step();
       const auto deadline = Clock::now() + deadline_dt;
       VelocityCommand cmd;
@@ -283,6 +290,7 @@ class PhysicsNode {
   dds::NodeStatusReporter reporter_;
   dds::WaitSet idle_ws_;
   dds::WaitSet step_ws_;
+  dds::WaitSet pace_ws_;
   PhysicsSim sim_;
   wire::State state_msg_;  // reused: no allocation per step
   std::optional<EpisodeRequest> pending_request_;

@@ -18,6 +18,7 @@ bool parse_config_enum(std::string_view text, PhysicsMode& out) {
 void LockstepConfig::validate(const config::Checker& at) const {
   at.in_range("command_deadline_s", command_deadline_s, 1e-3, 3600.0);
   at.non_negative("motors_off_after_s", motors_off_after_s);
+  at.non_negative("max_steps_per_s", max_steps_per_s);
 }
 
 void RealtimeConfig::validate(const config::Checker& at) const {

@@ -20,11 +20,15 @@ struct LockstepConfig {
   // Simulated time without a valid command after which the motors stop; 0 = never. Lockstep
   // defaults to never so a missing controller costs time, not the vehicle.
   double motors_off_after_s = 0.0;
+  // Upper bound on control steps per wall-clock second (0 = as fast as the sources answer), e.g.
+  // to watch a lockstep run at a viewable speed. Results do not depend on it.
+  double max_steps_per_s = 0.0;
 
   template <class V>
   void visit(V& v) {
     v("command_deadline_s", command_deadline_s);
     v("motors_off_after_s", motors_off_after_s);
+    v("max_steps_per_s", max_steps_per_s);
   }
   void validate(const config::Checker& at) const;
 };
