@@ -8,3 +8,10 @@ spikeservo_unit_test(lockstep_test
   TIMEOUT 180)
 # The tests start these binaries through deploy/up.sh.
 add_dependencies(lockstep_test spikeservo spikeservo_physics spikeservo_expert)
+
+spikeservo_benchmark(lockstep_bench
+  SOURCES bench/lockstep_bench.cpp
+  DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters)
+if(TARGET lockstep_bench)
+  add_dependencies(lockstep_bench spikeservo spikeservo_physics spikeservo_expert)
+endif()

@@ -26,6 +26,7 @@
 #include <cmath>
 #include <cstring>
 #include <future>
+#include <limits>
 #include <optional>
 
 namespace spikeservo {
@@ -282,6 +283,45 @@ TEST_F(LockstepTest, SwitchingToAnExternalSourceTakesEffectAtExactlyTheNextStep)
   for (std::size_t i = 0; i < states.size(); ++i) expect_bit_identical(states[i], ref.states[i]);
 }
 
+// The test flies as EXTERNAL and sends one non-finite and one out-of-range command: each is
+// rejected, counted and logged, its step runs on the watchdog, and the episode goes on.
+TEST_F(LockstepTest, NonFiniteAndOutOfRangeCommandsAreRejectedNeverApplied) {
+  ServiceSet services({"physics", "expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 2));
+  ASSERT_TRUE(client.physics_matched(dds::topics::kCommand, false, 2));
+  ASSERT_TRUE(client.writers_matched());
+  constexpr std::uint32_t kId = 909;
+  EpisodeRequest req = request(6, 20, kId);
+  req.source = CommandSource::External;
+  ASSERT_TRUE(client.request(req));
+  std::vector<VehicleState> states;
+  while (auto s = client.next_state()) {
+    if (s->episode_id != kId) continue;
+    states.push_back(*s);
+    if (s->terminal) break;
+    VelocityCommand c{kId, s->step, CommandSource::External, {0.1, 0.0, 0.0}, 0.0};
+    if (s->step == 5) c.v_W.y() = std::numeric_limits<double>::quiet_NaN();
+    if (s->step == 9) c.v_W.z() = 5.0;  // beyond command_limits.v_max_mps
+    client.command(c);
+  }
+  const auto done = client.finished(kId);
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->outcome, EpisodeOutcome::Completed);
+  EXPECT_EQ(done->rejected_commands, 2U);
+  EXPECT_EQ(done->missed_deadlines, 0U) << "a rejection answers the step; nothing waits for the deadline";
+  ASSERT_EQ(states.size(), 21U);
+  for (std::uint32_t k = 1; k <= 20; ++k) {
+    const bool rejected = k == 6 || k == 10;
+    EXPECT_EQ(states[k].watchdog_active, rejected) << k;
+    EXPECT_TRUE(states[k].body.p_W.allFinite()) << k;
+    EXPECT_EQ(states[k].applied_v_W, rejected ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.1, 0, 0)) << k;
+  }
+  EXPECT_THAT(services.log("physics"), HasSubstr("rejected command from external for step 5: non-finite value"));
+  EXPECT_THAT(services.log("physics"), HasSubstr("rejected command from external for step 9: out of range"));
+}
+
 TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMissedDeadlines) {
   // Capped at 250 steps/s so that the kill, sent when the test sees step 30, lands mid-episode
   // however late the test sees that State; the cap does not change the results.
@@ -378,6 +418,26 @@ TEST_F(LockstepTest, RealtimeWatchdogLevelsAfterHalfASecondAndStopsTheMotorsAfte
   // Paced to the wall clock: the simulated span took about as long in real time.
   const double sim_s = states.back().sim_time_s;
   EXPECT_GT(wall_s, 0.9 * sim_s);
+}
+
+TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {
+  ServiceSet services({"physics", "expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  ASSERT_EQ(services.cli("episode --steps 50 --seed 2").exit_code, 0);
+  // Each maps the other's segments too, so the check comes once both are gone.
+  std::set<std::string> files;
+  for (const std::string svc : {"expert", "physics"}) files.merge(testing::fastdds_shm_files_mapped_by(services.pid(svc)));
+  ASSERT_FALSE(files.empty());
+  for (const std::string svc : {"expert", "physics"}) {
+    const pid_t pid = services.pid(svc);
+    ASSERT_EQ(kill(pid, SIGTERM), 0);
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    while (kill(pid, 0) == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(20ms);
+    ASSERT_NE(kill(pid, 0), 0) << svc << " did not exit on SIGTERM";
+    EXPECT_THAT(services.log(svc), HasSubstr("shutting down")) << svc;
+  }
+  // Checked before deploy/down.sh runs its cleanup: the services released everything themselves.
+  for (const auto& f : testing::existing_shm_files(files)) ADD_FAILURE() << "left /dev/shm/" << f;
 }
 
 TEST(CliTest, ExitsNonZeroWithAClearMessageWhenNothingAnswers) {

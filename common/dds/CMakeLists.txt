@@ -7,3 +7,5 @@ spikeservo_unit_test(dds_test
   SOURCES test/endpoints_test.cpp test/shutdown_signal_test.cpp
   DEPS spikeservo_dds spikeservo_test_support
   LABELS dds)
+
+spikeservo_benchmark(dds_latency_bench SOURCES bench/dds_latency_bench.cpp DEPS spikeservo_dds spikeservo_test_support)

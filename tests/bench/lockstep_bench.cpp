@@ -1,0 +1,102 @@
+// Multi-process lockstep throughput: the real physics and expert binaries (started by
+// deploy/up.sh on a private DDS domain), driven episode by episode from this process.
+#include "spikeservo/common/initial_pose.hpp"
+#include "spikeservo/common/process_tuning.hpp"
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/testing/service_set.hpp"
+
+#include <benchmark/benchmark.h>
+#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
+#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <thread>
+
+namespace spikeservo {
+namespace {
+
+namespace wire = spikeservo::msg;
+using namespace std::chrono_literals;
+
+struct Rig {
+  explicit Rig(const std::string& profile)
+      : services(services_with_profile(profile)),
+        participant(options(services.domain(), profile)),
+        requests(participant, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
+        status(participant, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents) {
+    if (!services.ok()) throw std::runtime_error("services did not start: " + services.up_result().err);
+    requests.wait_for_matched(1, 10s);
+    status.wait_for_matched(1, 10s);
+  }
+  // The profile reaches the services and up.sh's readiness check through the environment.
+  static std::vector<std::string> services_with_profile(const std::string& profile) {
+    setenv("SPIKESERVO_DDS_PROFILE", profile.c_str(), 1);
+    return {"physics", "expert"};
+  }
+  static dds::ParticipantOptions options(int domain, const std::string& profile) {
+    dds::ParticipantOptions o;
+    o.domain_id = domain;
+    o.profile = profile;
+    o.name = "spikeservo/bench";
+    return o;
+  }
+  // Runs one episode; returns physics's own report of it.
+  EpisodeStatus run(std::uint32_t id, std::uint32_t steps) {
+    EpisodeRequest r;
+    r.episode_id = id;
+    r.seed = id;
+    r.pose = sample_initial_pose(id, world.task);
+    r.num_steps = steps;
+    requests.write(msgs::to_msg(r));
+    wire::EpisodeStatus m;
+    for (;;) {
+      while (status.take(m)) {
+        if (m.episode_id() == id && m.event() == 2) return *msgs::from_msg(m);
+      }
+      std::this_thread::sleep_for(1ms);
+    }
+  }
+  WorldConfig world;
+  testing::ServiceSet services;
+  dds::Participant participant;
+  dds::Writer<wire::EpisodeRequestPubSubType> requests;
+  dds::Reader<wire::EpisodeStatusPubSubType> status;
+};
+
+void BM_MultiProcessLockstep(benchmark::State& state, const std::string& profile) {
+  Rig rig(profile);
+  const auto steps = static_cast<std::uint32_t>(state.range(0));
+  std::uint32_t id = 1;
+  double physics_wall_s = 0.0;
+  std::int64_t total = 0;
+  for (auto _ : state) {
+    const EpisodeStatus s = rig.run(id++, steps);
+    total += s.steps_completed;
+    physics_wall_s += s.wall_time_s;
+    if (s.missed_deadlines != 0) state.SkipWithError("missed deadlines in a benchmark episode");
+  }
+  state.SetItemsProcessed(total);
+  state.counters["control_steps_per_s"] = benchmark::Counter(static_cast<double>(total), benchmark::Counter::kIsRate);
+  // Physics's own clock, excluding request/status round trips: the lockstep loop itself.
+  state.counters["loop_steps_per_s"] = static_cast<double>(total) / physics_wall_s;
+  state.counters["x_real_time"] = static_cast<double>(total) * 0.04 / physics_wall_s;
+}
+BENCHMARK_CAPTURE(BM_MultiProcessLockstep, shm, std::string("spikeservo_local"))
+    ->Arg(2000)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_MultiProcessLockstep, udp_loopback, std::string("spikeservo_loopback_udp"))
+    ->Arg(2000)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+}  // namespace
+}  // namespace spikeservo
+
+int main(int argc, char** argv) {
+  spikeservo::keep_heap_resident();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
