@@ -26,6 +26,20 @@ void Checker::in_range(std::string_view key, double value, double lo, double hi)
           fmt::format("must be in [{}, {}] (got {})", lo, hi, value));
 }
 
+std::string override_key(std::string_view assignment) {
+  return std::string(assignment.substr(0, assignment.find('=')));
+}
+
+std::string YamlReader::where(const YAML::Node& at, const std::string& key) const {
+  if (overridden_ != nullptr) {
+    for (const auto& o : *overridden_) {
+      if (key == o || key.starts_with(o + ".") || key.starts_with(o + "[")) return fmt::format("{} (--set {})", source_, o);
+    }
+  }
+  const int line = at.Mark().line;
+  return line >= 0 ? fmt::format("{}:{}", source_, line + 1) : source_;
+}
+
 void YamlReader::reject_unknown_keys() const {
   if (!node_.IsMap()) return;
   for (const auto& kv : node_) {
@@ -33,15 +47,13 @@ void YamlReader::reject_unknown_keys() const {
     if (known_.contains(key)) continue;
     std::string known;
     for (const auto& k : known_) known += (known.empty() ? "" : ", ") + k;
-    throw ConfigError(fmt::format("{}:{}: unknown key '{}' (allowed here: {})", source_,
-                                  kv.first.Mark().line + 1, join_key(path_, key), known));
+    const std::string full = join_key(path_, key);
+    throw ConfigError(fmt::format("{}: unknown key '{}' (allowed here: {})", where(kv.first, full), full, known));
   }
 }
 
 void YamlReader::fail(const YAML::Node& at, const std::string& key, std::string_view what) const {
-  const int line = at.Mark().line;
-  if (line >= 0) throw ConfigError(fmt::format("{}:{}: {}: {}", source_, line + 1, key, what));
-  throw ConfigError(fmt::format("{}: {}: {}", source_, key, what));
+  throw ConfigError(fmt::format("{}: {}: {}", where(at, key), key, what));
 }
 
 std::string YamlReader::scalar_text(const YAML::Node& n, const std::string& key) const {

@@ -137,6 +137,23 @@ TEST(ConfigTest, OverrideOfAMistypedKeyFailsLikeTheFileWould) {
   EXPECT_THROW(apply_override(root, "count.x=1"), ConfigError);  // count is a scalar, not a mapping
 }
 
+TEST(ConfigTest, ErrorsInOverridesNameTheFlagNotALine) {
+  const std::vector<std::string> set{"gains.kd=1"};
+  try {
+    load_file<Sample>("", set);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("<defaults> (--set gains.kd): unknown key 'gains.kd'"));
+  }
+  const std::vector<std::string> bad{"v=[1, x, 3]"};
+  try {
+    load_file<Sample>("", bad);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("(--set v): v[1]: expected a number, got 'x'"));
+  }
+}
+
 TEST(ConfigTest, MissingFileAndSyntaxErrorsNameTheFile) {
   try {
     load_file<Sample>("/nonexistent/spikeservo.yaml");

@@ -89,8 +89,9 @@ concept ConfigEnum = std::is_enum_v<E> && requires(std::string_view s, E& e) {
 // Walks a YAML mapping alongside a struct's visit(); remembers which keys it consumed.
 class YamlReader {
  public:
-  YamlReader(YAML::Node node, std::string path, std::string source)
-      : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {}
+  // `overridden` lists key paths set by --set: errors there name the flag, not a file line.
+  YamlReader(YAML::Node node, std::string path, std::string source, const std::set<std::string>* overridden = nullptr)
+      : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)), overridden_(overridden) {}
 
   template <class T>
   void operator()(std::string_view key, T& field) {
@@ -105,12 +106,14 @@ class YamlReader {
 
  private:
   [[noreturn]] void fail(const YAML::Node& at, const std::string& key, std::string_view what) const;
+  // "file:line" for a key read from the file, "file (--set key)" for one set on the command line.
+  [[nodiscard]] std::string where(const YAML::Node& at, const std::string& key) const;
 
   template <class T>
   void read(const YAML::Node& n, const std::string& key, T& out) {
     if constexpr (Visitable<T>) {
       if (!n.IsMap()) fail(n, key, "expected a mapping of keys");
-      YamlReader sub(n, key, source_);
+      YamlReader sub(n, key, source_, overridden_);
       out.visit(sub);
       sub.reject_unknown_keys();
     } else if constexpr (std::is_same_v<T, bool>) {
@@ -168,6 +171,7 @@ class YamlReader {
   YAML::Node node_;
   std::string path_;
   std::string source_;
+  const std::set<std::string>* overridden_ = nullptr;
   std::set<std::string, std::less<>> known_;
 };
 
@@ -214,12 +218,15 @@ YAML::Node load_yaml_file(const std::filesystem::path& file);
 // Applies "a.b.c=value" onto a YAML tree (value parsed as YAML, so "[1, 2, 3]" is a list).
 void apply_override(YAML::Node& root, std::string_view assignment);
 
+// The key path of an override assignment ("a.b=1" -> "a.b").
+std::string override_key(std::string_view assignment);
+
 template <Visitable T>
-T from_yaml(const YAML::Node& root, const std::string& source) {
+T from_yaml(const YAML::Node& root, const std::string& source, const std::set<std::string>& overridden = {}) {
   T cfg{};
   if (root.IsDefined() && !root.IsNull()) {
     if (!root.IsMap()) throw ConfigError(source + ": expected a mapping of keys at the top level");
-    YamlReader reader(root, "", source);
+    YamlReader reader(root, "", source, &overridden);
     cfg.visit(reader);
     reader.reject_unknown_keys();
   }
@@ -238,9 +245,13 @@ template <Visitable T>
 T load_file(const std::filesystem::path& file, std::span<const std::string> overrides = {}) {
   YAML::Node root = file.empty() ? YAML::Node(YAML::NodeType::Map) : load_yaml_file(file);
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  for (const auto& o : overrides) apply_override(root, o);
+  std::set<std::string> overridden;
+  for (const auto& o : overrides) {
+    apply_override(root, o);
+    overridden.insert(override_key(o));
+  }
   const std::string source = file.empty() ? std::string("<defaults>") : file.string();
-  return from_yaml<T>(root, source);
+  return from_yaml<T>(root, source, overridden);
 }
 
 template <Visitable T>
