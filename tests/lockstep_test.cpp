@@ -140,13 +140,7 @@ class LockstepTest : public ::testing::Test {
   }
 
   EpisodeRequest request(std::uint64_t seed, std::uint32_t steps, std::uint32_t id) const {
-    EpisodeRequest r;
-    r.episode_id = id;
-    r.seed = seed;
-    r.pose = sample_initial_pose(seed, world_.task);
-    r.num_steps = steps;
-    r.source = CommandSource::Expert;
-    return r;
+    return seeded_request(id, seed, steps, world_.task);
   }
 
   WorldConfig world_;

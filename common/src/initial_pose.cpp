@@ -12,4 +12,15 @@ InitialPose sample_initial_pose(std::uint64_t seed, const TaskConfig& task) {
   return pose;
 }
 
+EpisodeRequest seeded_request(std::uint32_t episode_id, std::uint64_t seed, std::uint32_t num_steps,
+                              const TaskConfig& task, CommandSource source) {
+  EpisodeRequest r;
+  r.episode_id = episode_id;
+  r.seed = seed;
+  r.pose = sample_initial_pose(seed, task);
+  r.num_steps = num_steps;
+  r.source = source;
+  return r;
+}
+
 }  // namespace spikeservo

@@ -46,12 +46,7 @@ struct Rig {
   }
   // Runs one episode; returns physics's own report of it.
   EpisodeStatus run(std::uint32_t id, std::uint32_t steps) {
-    EpisodeRequest r;
-    r.episode_id = id;
-    r.seed = id;
-    r.pose = sample_initial_pose(id, world.task);
-    r.num_steps = steps;
-    requests.write(msgs::to_msg(r));
+    requests.write(msgs::to_msg(seeded_request(id, id, steps, world.task)));
     wire::EpisodeStatus m;
     for (;;) {
       while (status.take(m)) {

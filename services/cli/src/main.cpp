@@ -63,11 +63,7 @@ struct EpisodeArgs {
 EpisodeRequest make_request(const EpisodeArgs& a, const WorldConfig& world) {
   const auto source = parse_command_source(a.source);
   if (!source) throw std::invalid_argument("--source must be expert, snn, external or none");
-  EpisodeRequest r;
-  r.seed = a.seed;
-  r.num_steps = a.steps;
-  r.source = *source;
-  r.pose = sample_initial_pose(a.seed, world.task);
+  EpisodeRequest r = seeded_request(0, a.seed, a.steps, world.task, *source);
   if (!a.pose.empty()) {
     if (a.pose.size() != 3) throw std::invalid_argument("--pose takes three numbers: x y z");
     r.pose.p_W = {a.pose[0], a.pose[1], a.pose[2]};

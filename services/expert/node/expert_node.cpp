@@ -12,7 +12,6 @@
 #include <spikeservo/msg/CommandPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
-#include <cstdio>
 #include <fmt/format.h>
 
 namespace spikeservo::expert {
@@ -83,10 +82,7 @@ class ExpertNode {
 int run_expert_node(const ServiceOptions& options) {
   const auto world = options.load_world();
   const auto cfg = options.load_config<ExpertConfig>();
-  if (options.print_config) {
-    std::printf("%s\n", config::to_yaml_string(cfg).c_str());
-    return 0;
-  }
+  if (options.print_config_if_requested(cfg)) return 0;
   dds::NodeRuntime rt = dds::make_node_runtime(options);
   spdlog::info("target p* = [{:.3f}, {:.3f}, {:.3f}] m", world.task.target_W.x(), world.task.target_W.y(),
                world.task.target_W.z());

@@ -16,11 +16,9 @@ void BM_InProcessEpisode600(benchmark::State& state) {
   std::uint64_t seed = 0;
   std::int64_t steps = 0;
   for (auto _ : state) {
-    EpisodeRequest r;
-    r.episode_id = static_cast<std::uint32_t>(seed + 1);
-    r.pose = sample_initial_pose(seed++, world.task);
-    r.num_steps = 600;
-    const auto rec = h.run(r, {}, /*record=*/false);
+    const auto rec = h.run(seeded_request(static_cast<std::uint32_t>(seed + 1), seed, 600, world.task), {},
+                           /*record=*/false);
+    ++seed;
     steps += rec.status.steps_completed;
     benchmark::DoNotOptimize(rec.status.final_p_W);
   }

@@ -16,7 +16,6 @@
 #include <spikeservo/msg/StatePubSubTypes.h>
 
 #include <chrono>
-#include <cstdio>
 #include <fmt/format.h>
 #include <optional>
 
@@ -305,10 +304,7 @@ class PhysicsNode {
 int run_physics_node(const ServiceOptions& options) {
   const auto world = options.load_world();
   const auto cfg = options.load_config<PhysicsConfig>();
-  if (options.print_config) {
-    std::printf("%s\n", config::to_yaml_string(cfg).c_str());
-    return 0;
-  }
+  if (options.print_config_if_requested(cfg)) return 0;
   dds::NodeRuntime rt = dds::make_node_runtime(options);
   spdlog::info("mode {}, control period {:.3f} s, physics {:.0f} Hz, lockstep deadline {:.3f} s", to_string(cfg.mode),
                cfg.control_period_s, cfg.physics_rate_hz, cfg.lockstep.command_deadline_s);

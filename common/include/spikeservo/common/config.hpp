@@ -13,6 +13,7 @@
 // the line; validate() then rejects out-of-range values, again naming the key.
 
 #include <Eigen/Core>
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <array>
@@ -192,9 +193,11 @@ class YamlWriter {
       return w.node_;
     } else if constexpr (ConfigEnum<T>) {
       return YAML::Node(std::string(to_string(v)));
+    } else if constexpr (std::is_floating_point_v<T>) {
+      return YAML::Node(fmt::format("{}", v));  // shortest text that reads back exactly: 0.04, not 0.04000000000000001
     } else if constexpr (requires { T::RowsAtCompileTime; }) {
       YAML::Node n(YAML::NodeType::Sequence);
-      for (int i = 0; i < T::RowsAtCompileTime; ++i) n.push_back(v[i]);
+      for (int i = 0; i < T::RowsAtCompileTime; ++i) n.push_back(to_node(v[i]));
       n.SetStyle(YAML::EmitterStyle::Flow);
       return n;
     } else if constexpr (requires { std::tuple_size<T>::value; } ||

@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -32,6 +33,13 @@ struct ServiceOptions {
     return config::load_file<T>(config_file, overrides);
   }
   [[nodiscard]] WorldConfig load_world() const { return config::load_file<WorldConfig>(world_file, world_overrides); }
+
+  // With --print-config: prints `cfg` as YAML and returns true (the caller then exits).
+  template <config::Visitable T>
+  bool print_config_if_requested(const T& cfg) const {
+    if (print_config) std::fputs((config::to_yaml_string(cfg) + "\n").c_str(), stdout);
+    return print_config;
+  }
 };
 
 // Registers the shared flags on `app`; defaults are resolved for `node`.
