@@ -1,4 +1,5 @@
 add_subdirectory(physics)
 add_subdirectory(expert)
 add_subdirectory(harness)
+add_subdirectory(camera)
 add_subdirectory(cli)

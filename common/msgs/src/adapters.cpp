@@ -231,6 +231,7 @@ wire::Features to_msg(const FeatureVector& f) {
   m.s(f.o[3]);
   m.gx(f.o[4]);
   m.gy(f.o[5]);
+  m.valid(f.valid);
   m.visible(f.visible);
   m.frames_since_seen(f.frames_since_seen);
   m.corners_px(f.corners_px);
@@ -243,6 +244,7 @@ FeatureVector from_msg(const wire::Features& m) {
   f.episode_id = m.episode_id();
   f.step = m.step();
   f.o = {m.q(), m.dx(), m.dy(), m.s(), m.gx(), m.gy()};
+  f.valid = m.valid();
   f.visible = m.visible();
   f.frames_since_seen = m.frames_since_seen();
   f.corners_px = m.corners_px();

@@ -106,11 +106,13 @@ TEST(AdaptersTest, FeaturesAndTelemetryRoundTrip) {
   f.step = 5;
   f.o = {1.0F, -0.5F, 0.25F, 0.1F, -1.0F, 1.0F};
   f.visible = true;
+  f.valid = false;
   f.corners_px = {1, 2, 3, 4, 5, 6, 7, 8};
   const FeatureVector f2 = from_msg(to_msg(f));
   EXPECT_EQ(f2.o, f.o);
   EXPECT_EQ(f2.corners_px, f.corners_px);
   EXPECT_TRUE(f2.visible);
+  EXPECT_FALSE(f2.valid);
 
   SnnTelemetrySample t{1, 2, 0.12F, 123, 4, {0.1F, 0.2F, 0.3F}, 1e-5};
   const SnnTelemetrySample t2 = from_msg(to_msg(t));

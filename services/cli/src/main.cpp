@@ -17,6 +17,9 @@
 #include "spikeservo/physics/physics_config.hpp"
 
 #include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <spikeservo/msg/CameraImagePubSubTypes.h>
 #include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
@@ -249,6 +252,57 @@ int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   return 0;
 }
 
+struct SnapshotArgs {
+  std::filesystem::path out = "snapshot.png";
+};
+
+// The newest camera frame, with the detection drawn, written as an image file.
+int snapshot(const SnapshotArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
+  dds::Participant p(rt.participant);
+  dds::Reader<wire::CameraImagePubSubType> reader(p, std::string(dds::topics::kCameraImage), dds::qos::kLatched);
+  dds::WaitSet ws;
+  ws.attach(reader.data_condition()).attach(rt.shutdown->guard());
+  wire::CameraImage m;
+  bool got = false;
+  const auto deadline = Clock::now() + ms(cfg.connect_timeout_s);
+  while (!got && !rt.shutdown->requested() && Clock::now() < deadline) {
+    ws.wait_until(deadline);
+    while (reader.take(m)) got = true;  // keep the newest
+  }
+  if (!got) {
+    return no_answer(fmt::format("no camera image on DDS domain {} within {:.1f} s (is the camera running, "
+                                 "with image.max_rate_hz > 0?)",
+                                 rt.participant.domain_id, cfg.connect_timeout_s));
+  }
+  if (m.encoding().to_string() != "mono8" || m.data().size() != static_cast<std::size_t>(m.row_stride()) * m.height() ||
+      m.row_stride() < m.width()) {
+    throw std::runtime_error("camera image is malformed (" + m.encoding().to_string() + ")");
+  }
+  const cv::Mat grey(m.height(), m.width(), CV_8UC1, m.data().data(), m.row_stride());
+  cv::Mat out;
+  cv::cvtColor(grey, out, cv::COLOR_GRAY2BGR);
+  const auto& c = m.corners_px();
+  std::string label = fmt::format("episode {} step {}: marker {}", m.episode_id(), m.step(), m.visible() ? "seen" : "lost");
+  if (m.visible()) {
+    std::vector<cv::Point> quad;
+    for (int i = 0; i < 4; ++i) quad.emplace_back(cvRound(c[2 * i]), cvRound(c[2 * i + 1]));
+    cv::polylines(out, quad, true, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
+    cv::circle(out, quad[0], 4, cv::Scalar(0, 255, 0), -1, cv::LINE_AA);  // top-left corner
+  }
+  cv::drawMarker(out, cv::Point(out.cols / 2, out.rows / 2), cv::Scalar(255, 128, 0), cv::MARKER_CROSS, 16, 1);
+  cv::putText(out, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
+  if (!cv::imwrite(a.out.string(), out)) throw std::runtime_error("cannot write " + a.out.string());
+  nlohmann::ordered_json j;
+  j["out"] = a.out.string();
+  j["episode"] = m.episode_id();
+  j["step"] = m.step();
+  j["visible"] = m.visible();
+  j["width"] = m.width();
+  j["height"] = m.height();
+  std::cout << j.dump() << std::endl;
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"spikeservo: operate the spikeservo services over DDS"};
   app.require_subcommand(1);
@@ -286,6 +340,10 @@ int run(int argc, char** argv) {
   status_cmd->add_flag("--json", st.json, "print JSON");
   status_cmd->add_flag("--quiet", st.quiet, "print nothing on success");
 
+  SnapshotArgs snap;
+  auto* snapshot_cmd = app.add_subcommand("snapshot", "write the camera's current view, detection drawn, as an image");
+  snapshot_cmd->add_option("--out", snap.out, "output file (.png, .jpg)")->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   init_logging("cli", options.log_level);
   const auto cfg = options.load_config<CliConfig>();
@@ -298,6 +356,7 @@ int run(int argc, char** argv) {
   }
   dds::NodeRuntime rt = dds::make_node_runtime(options);
   if (select_cmd->parsed()) return select_source(sel, cfg, rt);
+  if (snapshot_cmd->parsed()) return snapshot(snap, cfg, rt);
   return status(st, cfg, rt);
 }
 

@@ -102,6 +102,7 @@ struct FeatureVector {
   std::uint32_t episode_id = 0;
   std::uint32_t step = 0;
   std::array<float, 6> o{};  // q, dx, dy, s, gx, gy
+  bool valid = true;
   bool visible = false;
   std::uint32_t frames_since_seen = 0;
   std::array<float, 8> corners_px{};

@@ -27,9 +27,11 @@ inline constexpr std::string_view kStream = "stream";
 inline constexpr std::string_view kRequest = "request";
 // Episode lifecycle (episode_status): reliable, transient-local, a few recent events.
 inline constexpr std::string_view kEvents = "events";
-// Current values (source_select, snn_weights, node_status): reliable, transient-local, depth 1.
+// Current values (source_select, snn_weights, node_status, camera_image): reliable,
+// transient-local, depth 1.
 inline constexpr std::string_view kLatched = "latched";
-// Viewer-only data (camera_image): best effort, newest sample only.
+// Live viewers of camera_image that only want the newest frame: best effort, depth 1 (a reader
+// profile; it matches the latched writer).
 inline constexpr std::string_view kViewer = "viewer";
 }  // namespace qos
 
