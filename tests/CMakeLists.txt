@@ -15,3 +15,10 @@ spikeservo_benchmark(lockstep_bench
 if(TARGET lockstep_bench)
   add_dependencies(lockstep_bench spikeservo spikeservo_physics spikeservo_expert)
 endif()
+
+spikeservo_unit_test(camera_service_test
+  SOURCES camera_test.cpp
+  DEPS spikeservo_test_support spikeservo_harness spikeservo_dds spikeservo_msg_adapters opencv_imgcodecs
+  LABELS multiprocess
+  TIMEOUT 180)
+add_dependencies(camera_service_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera)

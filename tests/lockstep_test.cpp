@@ -10,6 +10,7 @@
 #include "spikeservo/msgs/adapters.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/shm_files.hpp"
+#include "spikeservo/testing/test_client.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -36,96 +37,9 @@ using namespace std::chrono_literals;
 using ::testing::HasSubstr;
 namespace wire = spikeservo::msg;
 using testing::ServiceSet;
-
-// The test's own DDS participant: sees every State, can act as the EXTERNAL source.
-class TestClient {
- public:
-  explicit TestClient(int domain)
-      : participant_(options(domain)),
-        states_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
-        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
-        nodes_(participant_, std::string(dds::topics::kNodeStatus), dds::qos::kLatched),
-        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
-        requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
-        selects_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched) {
-    ws_.attach(states_.data_condition());
-  }
-
-  // Waits until physics reports that its endpoint on `topic` matched at least `n` peers, so
-  // samples published from now on reach this client (matching is not symmetric in time).
-  bool physics_matched(std::string_view topic, bool writer, std::uint32_t n, std::chrono::seconds timeout = 10s) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      wire::NodeStatus m;
-      while (nodes_.take(m)) {
-        if (m.node().to_string() != "physics") continue;
-        for (const auto& e : m.endpoints()) {
-          if (e.topic().to_string() == topic && e.is_writer() == writer) physics_endpoint_[std::string(topic)] = e.matched();
-        }
-      }
-      if (physics_endpoint_[std::string(topic)] >= n) return true;
-      std::this_thread::sleep_for(20ms);
-    }
-    return false;
-  }
-
-  // The test's own writers must have matched physics too before it relies on them.
-  bool writers_matched(std::chrono::seconds timeout = 10s) {
-    const auto t = std::chrono::duration_cast<std::chrono::milliseconds>(timeout);
-    return commands_.wait_for_matched(1, t) && requests_.wait_for_matched(1, t) && selects_.wait_for_matched(1, t) &&
-           states_.wait_for_matched(1, t);
-  }
-
-  // Next State, waiting up to `timeout`.
-  std::optional<VehicleState> next_state(std::chrono::milliseconds timeout = 10000ms) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      if (states_.take(state_msg_)) return msgs::from_msg(state_msg_);
-      if (!ws_.wait_until(deadline) && std::chrono::steady_clock::now() >= deadline) return std::nullopt;
-    }
-  }
-
-  std::optional<EpisodeStatus> finished(std::uint32_t episode_id, std::chrono::seconds timeout = 30s) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      wire::EpisodeStatus m;
-      while (status_.take(m)) {
-        auto s = msgs::from_msg(m);
-        if (s && s->episode_id == episode_id && s->event == EpisodeEvent::Finished) return s;
-      }
-      std::this_thread::sleep_for(10ms);
-    }
-    return std::nullopt;
-  }
-
-  void command(const VelocityCommand& c) { commands_.write(msgs::to_msg(c)); }
-  bool select(const SourceSelect& s) {
-    selects_.write(msgs::to_msg(s));
-    return selects_.wait_for_acknowledgments(5000ms);
-  }
-  bool request(const EpisodeRequest& r) {
-    requests_.write(msgs::to_msg(r));
-    return requests_.wait_for_acknowledgments(5000ms);
-  }
-
- private:
-  static dds::ParticipantOptions options(int domain) {
-    dds::ParticipantOptions o;
-    o.domain_id = domain;
-    o.name = "spikeservo/test";
-    return o;
-  }
-  dds::Participant participant_;
-  dds::Reader<wire::StatePubSubType> states_;
-  dds::Reader<wire::EpisodeStatusPubSubType> status_;
-  dds::Reader<wire::NodeStatusPubSubType> nodes_;
-  dds::Writer<wire::CommandPubSubType> commands_;
-  dds::Writer<wire::EpisodeRequestPubSubType> requests_;
-  dds::Writer<wire::SourceSelectPubSubType> selects_;
-  dds::WaitSet ws_;
-  wire::State state_msg_;
-  std::map<std::string, std::uint32_t> physics_endpoint_;
-};
+using testing::TestClient;
+using testing::expect_bit_identical;
+using testing::same_bits;
 
 class LockstepTest : public ::testing::Test {
  protected:
@@ -147,33 +61,6 @@ class LockstepTest : public ::testing::Test {
   physics::PhysicsConfig physics_;
   expert::ExpertConfig expert_;
 };
-
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
-// Every field physics computes, compared bit for bit.
-void expect_bit_identical(const VehicleState& dds, const VehicleState& ref) {
-  const std::uint32_t k = dds.step;
-  ASSERT_EQ(dds.step, ref.step);
-  ASSERT_EQ(dds.terminal, ref.terminal) << "step " << k;
-  for (int i = 0; i < 3; ++i) {
-    ASSERT_TRUE(same_bits(dds.body.p_W[i], ref.body.p_W[i])) << "p_W step " << k;
-    ASSERT_TRUE(same_bits(dds.body.v_W[i], ref.body.v_W[i])) << "v_W step " << k;
-    ASSERT_TRUE(same_bits(dds.body.omega_B[i], ref.body.omega_B[i])) << "omega_B step " << k;
-    ASSERT_TRUE(same_bits(dds.applied_v_W[i], ref.applied_v_W[i])) << "applied_v_W step " << k;
-  }
-  for (int i = 0; i < 4; ++i) {
-    ASSERT_TRUE(same_bits(dds.body.q_WB.coeffs()[i], ref.body.q_WB.coeffs()[i])) << "q_WB step " << k;
-    ASSERT_TRUE(same_bits(dds.motor_pwm[static_cast<std::size_t>(i)], ref.motor_pwm[static_cast<std::size_t>(i)]))
-        << "motor_pwm step " << k;
-    ASSERT_TRUE(same_bits(dds.rotor_speed_radps[static_cast<std::size_t>(i)],
-                          ref.rotor_speed_radps[static_cast<std::size_t>(i)]))
-        << "rotor speed step " << k;
-  }
-  ASSERT_TRUE(same_bits(dds.sim_time_s, ref.sim_time_s)) << "step " << k;
-  ASSERT_EQ(dds.active_source, ref.active_source) << "step " << k;
-  ASSERT_EQ(dds.applied_source, ref.applied_source) << "step " << k;
-  ASSERT_EQ(dds.watchdog_active, ref.watchdog_active) << "step " << k;
-}
 
 TEST_F(LockstepTest, FiveSeededEpisodesEndWithinFiveCentimetresWithNoMissedDeadlines) {
   ServiceSet services({"physics", "expert"});
@@ -418,20 +305,24 @@ TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {
   ServiceSet services({"physics", "expert"});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   ASSERT_EQ(services.cli("episode --steps 50 --seed 2").exit_code, 0);
-  // Each maps the other's segments too, so the check comes once both are gone.
-  std::set<std::string> files;
-  for (const std::string svc : {"expert", "physics"}) files.merge(testing::fastdds_shm_files_mapped_by(services.pid(svc)));
-  ASSERT_FALSE(files.empty());
+  // What each service owns (it holds the lock files of its own segments and listening ports);
+  // segments of other participants it merely maps are theirs to release.
+  std::set<std::string> owned;
+  for (const std::string svc : {"expert", "physics"}) {
+    auto mine = testing::fastdds_shm_files_owned_by(services.pid(svc));
+    ASSERT_FALSE(mine.empty()) << svc;
+    owned.merge(mine);
+  }
+  for (const std::string svc : {"expert", "physics"}) ASSERT_EQ(kill(services.pid(svc), SIGTERM), 0);
   for (const std::string svc : {"expert", "physics"}) {
     const pid_t pid = services.pid(svc);
-    ASSERT_EQ(kill(pid, SIGTERM), 0);
     const auto deadline = std::chrono::steady_clock::now() + 10s;
     while (kill(pid, 0) == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(20ms);
     ASSERT_NE(kill(pid, 0), 0) << svc << " did not exit on SIGTERM";
     EXPECT_THAT(services.log(svc), HasSubstr("shutting down")) << svc;
   }
-  // Checked before deploy/down.sh runs its cleanup: the services released everything themselves.
-  for (const auto& f : testing::existing_shm_files(files)) ADD_FAILURE() << "left /dev/shm/" << f;
+  // Checked before deploy/down.sh runs its cleanup: the services released everything they own.
+  for (const auto& f : testing::existing_shm_files(owned)) ADD_FAILURE() << "left /dev/shm/" << f;
 }
 
 TEST(CliTest, ExitsNonZeroWithAClearMessageWhenNothingAnswers) {

@@ -25,6 +25,22 @@ std::set<std::string> fastdds_shm_files_mapped_by(int pid) {
   return out;
 }
 
+std::set<std::string> fastdds_shm_files_owned_by(int pid) {
+  std::set<std::string> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec)) {
+    const auto target = std::filesystem::read_symlink(e.path(), ec);
+    if (ec) continue;
+    const std::string t = target.string();
+    if (!t.starts_with("/dev/shm/")) continue;
+    const std::string name = t.substr(9);
+    if (!is_fastdds(name)) continue;
+    out.insert(name);
+    if (name.ends_with("_el") || name.ends_with("_sl")) out.insert(name.substr(0, name.size() - 3));
+  }
+  return out;
+}
+
 std::set<std::string> existing_shm_files(const std::set<std::string>& names) {
   std::set<std::string> out;
   for (const auto& n : names) {
