@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The main job, end to end on a fresh Debian 12 machine: install, build, start the services,
-# fly one expert episode over DDS, print its summary, stop the services.
+# The main job, end to end on a fresh Debian 12 machine: install, build, start the services
+# (physics, expert, camera), fly one expert episode over DDS, save the camera's view, print the
+# summary, stop the services.
 #
 #   deploy/run.sh [--seed S] [--steps N] [--run-dir D]
 set -euo pipefail
@@ -24,10 +25,13 @@ say "2/4 build"
 bash "$here/build.sh"
 say "3/4 start services"
 trap 'bash "$here/down.sh" >/dev/null' EXIT
-bash "$here/up.sh" physics expert
+bash "$here/up.sh" physics expert camera
 say "4/4 episode: seed $seed, $steps steps, expert driving"
 summary=$("$build_dir/bin/spikeservo" episode --seed "$seed" --steps "$steps" --source expert --log-level warn)
 echo "$summary"
+mkdir -p "$run_dir"
+"$build_dir/bin/spikeservo" snapshot --out "$run_dir/snapshot.png" --log-level warn >/dev/null &&
+  say "camera view saved to $run_dir/snapshot.png"
 python3 - "$summary" <<'PY'
 import json, sys
 s = json.loads(sys.argv[1])

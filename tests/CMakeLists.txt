@@ -11,9 +11,9 @@ add_dependencies(lockstep_test spikeservo spikeservo_physics spikeservo_expert)
 
 spikeservo_benchmark(lockstep_bench
   SOURCES bench/lockstep_bench.cpp
-  DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters)
+  DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters spikeservo_expert_core)
 if(TARGET lockstep_bench)
-  add_dependencies(lockstep_bench spikeservo spikeservo_physics spikeservo_expert)
+  add_dependencies(lockstep_bench spikeservo spikeservo_physics spikeservo_expert spikeservo_camera)
 endif()
 
 spikeservo_unit_test(camera_service_test

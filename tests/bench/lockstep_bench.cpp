@@ -8,12 +8,19 @@
 #include "spikeservo/testing/service_set.hpp"
 
 #include <benchmark/benchmark.h>
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/expert/pid_expert.hpp"
+
+#include <spikeservo/msg/CommandPubSubTypes.h>
 #include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/FeaturesPubSubTypes.h>
+#include <spikeservo/msg/StatePubSubTypes.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <thread>
 
 namespace spikeservo {
@@ -23,8 +30,8 @@ namespace wire = spikeservo::msg;
 using namespace std::chrono_literals;
 
 struct Rig {
-  explicit Rig(const std::string& profile)
-      : services(services_with_profile(profile)),
+  explicit Rig(const std::string& profile, std::vector<std::string> which = {"physics", "expert"})
+      : services(services_with_profile(profile, std::move(which))),
         participant(options(services.domain(), profile)),
         requests(participant, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         status(participant, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents) {
@@ -33,9 +40,9 @@ struct Rig {
     status.wait_for_matched(1, 10s);
   }
   // The profile reaches the services and up.sh's readiness check through the environment.
-  static std::vector<std::string> services_with_profile(const std::string& profile) {
+  static std::vector<std::string> services_with_profile(const std::string& profile, std::vector<std::string> which) {
     setenv("SPIKESERVO_DDS_PROFILE", profile.c_str(), 1);
-    return {"physics", "expert"};
+    return which;
   }
   static dds::ParticipantOptions options(int domain, const std::string& profile) {
     dds::ParticipantOptions o;
@@ -45,8 +52,8 @@ struct Rig {
     return o;
   }
   // Runs one episode; returns physics's own report of it.
-  EpisodeStatus run(std::uint32_t id, std::uint32_t steps) {
-    requests.write(msgs::to_msg(seeded_request(id, id, steps, world.task)));
+  EpisodeStatus run(std::uint32_t id, std::uint32_t steps, CommandSource source = CommandSource::Expert) {
+    requests.write(msgs::to_msg(seeded_request(id, id, steps, world.task, source)));
     wire::EpisodeStatus m;
     for (;;) {
       while (status.take(m)) {
@@ -80,6 +87,62 @@ void BM_MultiProcessLockstep(benchmark::State& state, const std::string& profile
   state.counters["loop_steps_per_s"] = static_cast<double>(total) / physics_wall_s;
   state.counters["x_real_time"] = static_cast<double>(total) * 0.04 / physics_wall_s;
 }
+// The camera in the loop, as the SNN will fly: State(k) -> camera -> Features(k) -> a command
+// source -> Command(k) -> physics. This process is that source: it answers each State only once
+// the camera's Features for it arrived (with the expert's law, so the flight stays sane).
+void BM_MultiProcessLockstepCameraInLoop(benchmark::State& state) {
+  Rig rig("spikeservo_local", {"physics", "camera"});
+  const expert::ExpertConfig expert_cfg;
+  expert::PidExpert expert(expert_cfg, rig.world.task.target_W);
+  dds::Reader<wire::StatePubSubType> states(rig.participant, std::string(dds::topics::kState), dds::qos::kStream);
+  dds::Reader<wire::FeaturesPubSubType> features(rig.participant, std::string(dds::topics::kFeatures), dds::qos::kStream);
+  dds::Writer<wire::CommandPubSubType> commands(rig.participant, std::string(dds::topics::kCommand), dds::qos::kStream);
+  states.wait_for_matched(1, 10s);
+  features.wait_for_matched(1, 10s);
+  commands.wait_for_matched(1, 10s);
+  std::this_thread::sleep_for(500ms);  // let physics and the camera match us back
+  dds::WaitSet ws;
+  ws.attach(states.data_condition()).attach(features.data_condition()).attach(rig.status.data_condition());
+  const auto steps = static_cast<std::uint32_t>(state.range(0));
+  std::uint32_t id = 1000;
+  std::int64_t total = 0;
+  for (auto _ : state) {
+    rig.requests.write(msgs::to_msg(seeded_request(id, id, steps, rig.world.task, CommandSource::External)));
+    std::optional<VehicleState> pending;
+    std::int64_t features_step = -1;
+    bool done = false;
+    while (!done) {
+      ws.wait(1s);
+      wire::State sm;
+      while (states.take(sm)) {
+        if (sm.episode_id() == id && !sm.terminal()) pending = msgs::from_msg(sm);
+      }
+      wire::Features fm;
+      while (features.take(fm)) {
+        if (fm.episode_id() == id) features_step = fm.step();
+      }
+      if (pending && features_step == static_cast<std::int64_t>(pending->step)) {
+        VelocityCommand c = expert.command(*pending);
+        c.source = CommandSource::External;
+        commands.write(msgs::to_msg(c));
+        pending.reset();
+      }
+      wire::EpisodeStatus m;
+      while (rig.status.take(m)) {
+        if (m.episode_id() == id && m.event() == 2) {
+          done = true;
+          total += m.steps_completed();
+          if (m.missed_deadlines() != 0) state.SkipWithError("missed deadlines with the camera in the loop");
+        }
+      }
+    }
+    ++id;
+  }
+  state.counters["control_steps_per_s"] = benchmark::Counter(static_cast<double>(total), benchmark::Counter::kIsRate);
+  state.counters["x_real_time"] = benchmark::Counter(static_cast<double>(total) * 0.04, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_MultiProcessLockstepCameraInLoop)->Arg(600)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
 BENCHMARK_CAPTURE(BM_MultiProcessLockstep, shm, std::string("spikeservo_local"))
     ->Arg(2000)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_MultiProcessLockstep, udp_loopback, std::string("spikeservo_loopback_udp"))

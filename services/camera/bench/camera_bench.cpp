@@ -6,6 +6,8 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core/utility.hpp>
 
+#include <cstdlib>
+
 namespace spikeservo::camera {
 namespace {
 
@@ -85,6 +87,7 @@ BENCHMARK(BM_CameraApproach600)->Arg(640)->Arg(320)->ArgName("width")->Unit(benc
 
 int main(int argc, char** argv) {
   spikeservo::keep_heap_resident();
+  if (const char* t = std::getenv("CV_THREADS")) cv::setNumThreads(std::atoi(t));
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -10,6 +10,7 @@ namespace spikeservo::camera {
 struct ArucoDetector::Impl {
   cv::Ptr<cv::aruco::Dictionary> dictionary;
   cv::Ptr<cv::aruco::DetectorParameters> params;
+  cv::Ptr<cv::aruco::DetectorParameters> large_params;  // for a large marker at half resolution
   cv::Mat reduced;
   double downscale_above_px = 0.0;
   int refine_win_px = 2;
@@ -28,6 +29,13 @@ ArucoDetector::ArucoDetector(const DetectorConfig& c) : impl_(std::make_unique<I
   p->adaptiveThreshWinSizeMax = c.adaptive_thresh_win_max_px;
   p->adaptiveThreshWinSizeStep = c.adaptive_thresh_win_step_px;
   impl_->params = p;
+  // A marker of 90+ px at half resolution has cells of 15+ px and full contrast: one threshold
+  // window (the largest) finds it; the smaller ones only serve small markers.
+  auto large = cv::aruco::DetectorParameters::create();
+  *large = *p;
+  large->adaptiveThreshWinSizeMin = c.adaptive_thresh_win_max_px;
+  large->adaptiveThreshWinSizeMax = c.adaptive_thresh_win_max_px;
+  impl_->large_params = large;
   impl_->downscale_above_px = c.downscale_above_px;
   impl_->refine_win_px = c.corner_refinement_win_px;
 }
@@ -39,7 +47,8 @@ std::optional<MarkerDetection> ArucoDetector::detect_in(const cv::Mat& image, cv
   Impl& s = *impl_;
   const cv::Mat src = image(area);
   if (scale > 1) cv::resize(src, s.reduced, cv::Size(area.width / scale, area.height / scale), 0, 0, cv::INTER_AREA);
-  cv::aruco::detectMarkers(scale > 1 ? s.reduced : src, s.dictionary, s.corners, s.ids, s.params, s.rejected);
+  cv::aruco::detectMarkers(scale > 1 ? s.reduced : src, s.dictionary, s.corners, s.ids,
+                           scale > 1 ? s.large_params : s.params, s.rejected);
   std::optional<MarkerDetection> found;
   int other = 0;
   for (std::size_t i = 0; i < s.ids.size(); ++i) {
@@ -75,15 +84,12 @@ std::optional<MarkerDetection> ArucoDetector::detect(const cv::Mat& image, int w
   // A marker this large survives halving with cells of 15 px or more: detect it at a quarter of
   // the cost, then refine its corners on the full image.
   const int scale = (impl_->downscale_above_px > 0.0 && expected_side_px > impl_->downscale_above_px) ? 2 : 1;
-  if (roi) {
-    const cv::Rect area = *roi & full;
-    // A crop must leave the detector's largest threshold window some room.
-    if (area.width >= 32 * scale && area.height >= 32 * scale && area != full) {
-      if (auto d = detect_in(image, area, wanted_id, scale, others)) return d;
-    }
-  }
-  if (scale > 1) {
-    if (auto d = detect_in(image, full, wanted_id, scale, others)) return d;
+  // First where the marker was (or the whole frame for a large one), then the whole frame at
+  // full resolution: at most two passes, also when the marker is gone.
+  cv::Rect area = roi ? (*roi & full) : full;
+  if (area.width < 32 * scale || area.height < 32 * scale) area = full;  // room for the threshold windows
+  if (scale > 1 || area != full) {
+    if (auto d = detect_in(image, area, wanted_id, scale, others)) return d;
   }
   return detect_in(image, full, wanted_id, 1, others);
 }
