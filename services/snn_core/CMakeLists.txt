@@ -1,0 +1,26 @@
+# snn_core: the rate-decoded LIF policy (Norse LIFCell semantics), exact hand-written BPTT with the
+# SuperSpike surrogate, torch-compatible Adam, safetensors checkpoints; DDS-free. The CLI
+# spikeservo-snn replays a policy over recorded observations (docs/snn.md).
+spikeservo_library(spikeservo_snn_core
+  SOURCES src/snn_config.cpp src/snn_params.cpp src/snn_policy.cpp src/snn_bptt.cpp src/adam.cpp
+          src/snn_trainer.cpp src/safetensors.cpp src/snn_checkpoint.cpp src/csv_table.cpp
+  PUBLIC_DEPS spikeservo_common
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
+spikeservo_executable(spikeservo-snn SOURCES tools/spikeservo_snn.cpp DEPS spikeservo_snn_core)
+
+spikeservo_unit_test(snn_core_test
+  SOURCES test/lif_test.cpp test/snn_policy_test.cpp test/snn_gradient_test.cpp test/adam_test.cpp
+          test/snn_learning_test.cpp test/snn_checkpoint_test.cpp test/csv_table_test.cpp test/snn_cli_test.cpp
+  DEPS spikeservo_snn_core nlohmann_json::nlohmann_json
+  TIMEOUT 120)
+if(TARGET snn_core_test)
+  # The CLI end-to-end tests run the built binary.
+  target_compile_definitions(snn_core_test PRIVATE SPIKESERVO_SNN_CLI="$<TARGET_FILE:spikeservo-snn>")
+  add_dependencies(snn_core_test spikeservo-snn)
+endif()
+
+# Its own binary: it interposes malloc to prove inference does not allocate.
+spikeservo_unit_test(snn_alloc_test SOURCES test/snn_alloc_test.cpp DEPS spikeservo_snn_core)
+
+spikeservo_benchmark(snn_bench SOURCES bench/snn_bench.cpp DEPS spikeservo_snn_core)

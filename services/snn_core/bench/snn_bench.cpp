@@ -1,0 +1,130 @@
+// Hot paths of the SNN core: one inference control step (T = 8 internal steps, 128 LIF neurons)
+// and one 600-step training episode (forward, BPTT, Adam), plus the spike and synaptic-operation
+// counts per control step against a dense ANN of the same layer sizes (docs/snn.md, "Cost").
+#include "spikeservo/common/process_tuning.hpp"
+#include "spikeservo/common/rng.hpp"
+#include "spikeservo/snn/snn_policy.hpp"
+#include "spikeservo/snn/snn_trainer.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <memory>
+
+namespace spikeservo::snn {
+namespace {
+
+constexpr Eigen::Index kEpisodeSteps = 600;
+
+// A visual-servo-like episode (smoothly relaxing image offsets and scale) and a smooth expert.
+SnnBptt<float>::ObsSeq servo_obs(std::uint64_t seed) {
+  Rng rng(seed);
+  SnnBptt<float>::ObsSeq o(kObsDim, kEpisodeSteps);
+  const double dx0 = rng.uniform(-0.8, 0.8), dy0 = rng.uniform(-0.5, 0.5), s0 = rng.uniform(0.05, 0.3);
+  for (Eigen::Index t = 0; t < kEpisodeSteps; ++t) {
+    const double e = std::exp(-static_cast<double>(t) / 90.0);
+    o.col(t) << 1.0F, static_cast<float>(dx0 * e), static_cast<float>(dy0 * e), static_cast<float>(0.6 - (0.6 - s0) * e),
+        static_cast<float>(-dx0 * e / 4.5), static_cast<float>(-dy0 * e / 4.5);
+  }
+  return o;
+}
+
+SnnBptt<float>::CmdSeq servo_expert(const SnnBptt<float>::ObsSeq& o) {
+  SnnBptt<float>::CmdSeq y(kCmdDim, o.cols());
+  for (Eigen::Index t = 0; t < o.cols(); ++t) {
+    y.col(t) << 0.35F * std::tanh(3.0F * (0.6F - o(3, t))), -0.35F * std::tanh(1.5F * o(1, t)),
+        -0.25F * std::tanh(2.0F * o(2, t));
+  }
+  return y;
+}
+
+void set_cost_counters(benchmark::State& state, const SnnModelConfig& m, double spikes_per_step) {
+  const double fc1 = kObsDim * m.proj_hidden, fc2 = m.proj_hidden * m.neurons, ro = m.neurons * kCmdDim;
+  state.counters["spikes_per_step"] = spikes_per_step;
+  state.counters["rate"] = spikes_per_step / (m.neurons * m.internal_steps);
+  // Event-driven synaptic operations: each spike adds its readout column (fan-out 3).
+  state.counters["readout_sops"] = spikes_per_step * kCmdDim;
+  // The projection is dense and runs once per control step (x_t is the same for all T steps).
+  state.counters["dense_macs"] = fc1 + fc2;
+  state.counters["lif_updates"] = m.neurons * m.internal_steps;
+  state.counters["ann_macs"] = fc1 + fc2 + ro;
+}
+
+void BM_InferenceStep(benchmark::State& state) {
+  const SnnModelConfig m;
+  SnnPolicy<float> policy(std::make_shared<const SnnModel<float>>(m, SnnParams<float>::pytorch_default(m, 1)));
+  const auto obs = servo_obs(7);
+  Eigen::Index t = 0;
+  std::uint64_t spikes = 0, steps = 0;
+  for (auto _ : state) {
+    if (t == kEpisodeSteps) {
+      t = 0;
+      policy.reset();
+    }
+    const SnnStep<float> s = policy.step(obs.col(t++));
+    benchmark::DoNotOptimize(s);
+    spikes += s.spikes;
+    ++steps;
+  }
+  state.SetItemsProcessed(state.iterations());
+  set_cost_counters(state, m, static_cast<double>(spikes) / static_cast<double>(steps));
+}
+BENCHMARK(BM_InferenceStep);
+
+void BM_TrainEpisode600(benchmark::State& state) {
+  const SnnConfig cfg;
+  SnnTrainer<float> trainer(cfg, SnnParams<float>::pytorch_default(cfg.model, 1));
+  trainer.engine().reserve(kEpisodeSteps);
+  const auto obs = servo_obs(3);
+  const auto y = servo_expert(obs);
+  double rbar = 0;
+  for (auto _ : state) {
+    const SnnLoss<float> loss = trainer.train_episode(obs, y);
+    benchmark::DoNotOptimize(loss);
+    rbar = loss.rbar;
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["rbar"] = rbar;
+}
+BENCHMARK(BM_TrainEpisode600)->Unit(benchmark::kMillisecond);
+
+// The two halves of a training episode, to see where the time goes.
+void BM_ForwardEpisode600(benchmark::State& state) {
+  const SnnConfig cfg;
+  SnnBptt<float> engine(cfg.model, cfg.training);
+  engine.reserve(kEpisodeSteps);
+  const auto params = SnnParams<float>::pytorch_default(cfg.model, 1);
+  const auto obs = servo_obs(3);
+  for (auto _ : state) {
+    engine.forward(params, obs);
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_ForwardEpisode600)->Unit(benchmark::kMillisecond);
+
+void BM_BackwardEpisode600(benchmark::State& state) {
+  const SnnConfig cfg;
+  SnnBptt<float> engine(cfg.model, cfg.training);
+  engine.reserve(kEpisodeSteps);
+  const auto params = SnnParams<float>::pytorch_default(cfg.model, 1);
+  const auto obs = servo_obs(3);
+  const auto y = servo_expert(obs);
+  SnnParams<float> grad = SnnParams<float>::zeros(cfg.model);
+  engine.forward(params, obs);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(engine.backward(y, grad));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_BackwardEpisode600)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace spikeservo::snn
+
+int main(int argc, char** argv) {
+  spikeservo::keep_heap_resident();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,128 @@
+#pragma once
+// Configuration of the rate-decoded LIF policy and its training. Every default is the seed
+// paper's (sections 2.2-2.4) or PyTorch/Norse's where the paper is silent; docs/snn.md cites each.
+
+#include "spikeservo/common/config.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace spikeservo::snn {
+
+// The observation o = [q, dx, dy, s, gx, gy] (seed paper eq. 1) and the command [vx, vy, vz]
+// are fixed by the camera and physics interfaces, so their sizes are not configurable.
+inline constexpr int kObsDim = 6;
+inline constexpr int kCmdDim = 3;
+
+struct SnnModelConfig {
+  int proj_hidden = 64;          // fc1 outputs = LayerNorm width (issue 4)
+  int neurons = 128;             // LIF layer width (paper 2.2)
+  double layer_norm_eps = 1e-5;  // torch.nn.LayerNorm default
+  int internal_steps = 8;        // T, LIF steps per control step (paper 2.2)
+  double dt_s = 0.001;           // Norse's default integration step
+  double tau_mem_inv_per_s = 10.0;  // paper 2.2
+  double tau_syn_inv_per_s = 5.0;   // paper 2.2
+  // Membrane quantities are in Norse's dimensionless units.
+  double v_th = 0.3;             // paper 2.2 (Norse's default is 1.0)
+  double v_leak = 0.0;           // Norse default
+  double v_reset = 0.0;          // Norse default
+  double surrogate_alpha = 100.0;  // SuperSpike sharpness, Norse's default alpha
+  Eigen::Vector3d v_max_mps{0.35, 0.35, 0.25};  // readout bound (paper 2.1, eq. 7)
+
+  template <class V>
+  void visit(V& v) {
+    v("proj_hidden", proj_hidden);
+    v("neurons", neurons);
+    v("layer_norm_eps", layer_norm_eps);
+    v("internal_steps", internal_steps);
+    v("dt_s", dt_s);
+    v("tau_mem_inv_per_s", tau_mem_inv_per_s);
+    v("tau_syn_inv_per_s", tau_syn_inv_per_s);
+    v("v_th", v_th);
+    v("v_leak", v_leak);
+    v("v_reset", v_reset);
+    v("surrogate_alpha", surrogate_alpha);
+    v("v_max_mps", v_max_mps);
+  }
+  void validate(const config::Checker& at) const;
+};
+
+// The episode loss L = bc_weight L_bc + jerk_weight L_jerk + rate_weight L_rate (paper eq. 9-12).
+struct SnnLossConfig {
+  int warmup_max_steps = 50;     // N_w = min(warmup_max_steps, floor(warmup_fraction T_ep))
+  double warmup_fraction = 0.3;  // paper 2.3
+  Eigen::Vector3d bc_axis_weights{1.0, 6.0, 3.0};  // w (paper eq. 10)
+  double rate_low = 0.05;        // paper eq. 12
+  double rate_high = 0.18;
+  double bc_weight = 1.0;        // lambda_bc (paper 2.4)
+  double jerk_weight = 0.02;     // lambda_jerk
+  double rate_weight = 0.01;     // lambda_rate
+
+  template <class V>
+  void visit(V& v) {
+    v("warmup_max_steps", warmup_max_steps);
+    v("warmup_fraction", warmup_fraction);
+    v("bc_axis_weights", bc_axis_weights);
+    v("rate_low", rate_low);
+    v("rate_high", rate_high);
+    v("bc_weight", bc_weight);
+    v("jerk_weight", jerk_weight);
+    v("rate_weight", rate_weight);
+  }
+  void validate(const config::Checker& at) const;
+};
+
+// torch.optim.Adam semantics: weight decay is L2 added to the gradient, not AdamW's decoupled decay.
+struct AdamConfig {
+  double lr = 1e-4;              // paper 2.3
+  double beta1 = 0.9;            // torch default
+  double beta2 = 0.999;          // torch default
+  double eps = 1e-8;             // torch default
+  double weight_decay = 1e-6;    // paper 2.3
+
+  template <class V>
+  void visit(V& v) {
+    v("lr", lr);
+    v("beta1", beta1);
+    v("beta2", beta2);
+    v("eps", eps);
+    v("weight_decay", weight_decay);
+  }
+  void validate(const config::Checker& at) const;
+};
+
+struct SnnTrainingConfig {
+  // The state entering control step t is detached when t is a positive multiple of this
+  // (paper Algorithm 1, line 12); 0 = never truncate.
+  int truncation_steps = 20;
+  SnnLossConfig loss;
+  AdamConfig optimiser;
+
+  template <class V>
+  void visit(V& v) {
+    v("truncation_steps", truncation_steps);
+    v("loss", loss);
+    v("optimiser", optimiser);
+  }
+  void validate(const config::Checker& at) const;
+};
+
+struct SnnConfig {
+  SnnModelConfig model;
+  SnnTrainingConfig training;
+
+  template <class V>
+  void visit(V& v) {
+    v("model", model);
+    v("training", training);
+  }
+  void validate(const config::Checker& at) const;
+};
+
+// The first key whose value differs between two model configs ("v_th: 0.3 vs 0.5"), if any.
+std::optional<std::string> first_difference(const SnnModelConfig& a, const SnnModelConfig& b);
+
+}  // namespace spikeservo::snn

@@ -1,0 +1,90 @@
+#pragma once
+// Streaming inference for the inference service: reset() at episode start, then one step() per
+// control step. The model (config + weights) is immutable and shared; the policy owns only the
+// membrane state (v, i) and pre-sized scratch buffers, so step() never allocates.
+
+#include "spikeservo/snn/lif.hpp"
+#include "spikeservo/snn/snn_config.hpp"
+#include "spikeservo/snn/snn_params.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+
+namespace spikeservo::snn {
+
+template <class S>
+using ObsVec = Eigen::Matrix<S, kObsDim, 1>;
+template <class S>
+using CmdVec = Eigen::Matrix<S, kCmdDim, 1>;
+
+// A model: what a checkpoint holds. Construction checks shapes and finiteness; afterwards it
+// never changes, so one instance can serve many policies (and be swapped between steps).
+template <class S>
+class SnnModel {
+ public:
+  // Throws std::invalid_argument if `params` does not fit `config` or holds a non-finite value.
+  SnnModel(const SnnModelConfig& config, SnnParams<S> params);
+
+  [[nodiscard]] const SnnModelConfig& config() const { return config_; }
+  [[nodiscard]] const SnnParams<S>& params() const { return params_; }
+  [[nodiscard]] const LifConstants<S>& lif() const { return lif_; }
+  [[nodiscard]] const CmdVec<S>& v_max_mps() const { return v_max_; }
+  [[nodiscard]] S layer_norm_eps() const { return eps_; }
+
+ private:
+  SnnModelConfig config_;
+  SnnParams<S> params_;
+  LifConstants<S> lif_;
+  CmdVec<S> v_max_;
+  S eps_;
+};
+
+template <class S>
+struct SnnStep {
+  CmdVec<S> v_cmd_mps = CmdVec<S>::Zero();  // [vx, vy, vz], |v_j| <= v_max_j
+  std::uint32_t spikes = 0;                  // hidden spikes in this control step (all T internal steps)
+  S rate = 0;                                // spikes / (T * neurons), in [0, 1]
+};
+
+// The LIF layer's state: what carries from one control step to the next.
+template <class S>
+struct SnnState {
+  Eigen::Matrix<S, Eigen::Dynamic, 1> v;  // membrane potential
+  Eigen::Matrix<S, Eigen::Dynamic, 1> i;  // synaptic current
+};
+
+template <class S>
+class SnnPolicy {
+ public:
+  explicit SnnPolicy(std::shared_ptr<const SnnModel<S>> model);
+
+  // Episode start: v = i = 0 (Norse's initial state with v_leak = 0; v_leak in general).
+  void reset();
+  // One control step from observation o. Allocation-free.
+  SnnStep<S> step(const ObsVec<S>& o);
+
+  // Swaps the weights between steps. The state is kept if the new model has the same layer
+  // sizes and reset otherwise.
+  void set_model(std::shared_ptr<const SnnModel<S>> model);
+
+  [[nodiscard]] const SnnModel<S>& model() const { return *model_; }
+  [[nodiscard]] const SnnState<S>& state() const { return state_; }
+  // The hidden rate vector rbar of the last step (input to the readout).
+  [[nodiscard]] const Eigen::Matrix<S, Eigen::Dynamic, 1>& rates() const { return rbar_; }
+
+ private:
+  void size_buffers();
+
+  std::shared_ptr<const SnnModel<S>> model_;
+  SnnState<S> state_;
+  Eigen::Matrix<S, Eigen::Dynamic, 1> a1_, nrm_, y_, h_, x_, rbar_;
+};
+
+extern template class SnnModel<float>;
+extern template class SnnModel<double>;
+extern template class SnnPolicy<float>;
+extern template class SnnPolicy<double>;
+
+}  // namespace spikeservo::snn

@@ -1,0 +1,71 @@
+#include "spikeservo/snn/snn_config.hpp"
+
+#include <fmt/format.h>
+
+namespace spikeservo::snn {
+
+void SnnModelConfig::validate(const config::Checker& at) const {
+  // Upper bounds only keep a typo from allocating gigabytes; the paper's sizes are far inside.
+  at.in_range("proj_hidden", proj_hidden, 1, 4096);
+  at.in_range("neurons", neurons, 1, 65536);
+  at.in_range("layer_norm_eps", layer_norm_eps, 1e-12, 1.0);
+  at.in_range("internal_steps", internal_steps, 1, 1024);
+  at.positive("dt_s", dt_s);
+  at.non_negative("tau_mem_inv_per_s", tau_mem_inv_per_s);
+  at.non_negative("tau_syn_inv_per_s", tau_syn_inv_per_s);
+  // a = dt / tau_mem and b = dt / tau_syn are forward-Euler factors: beyond 1 the decay overshoots.
+  at.require(dt_s * tau_mem_inv_per_s <= 1.0, "tau_mem_inv_per_s", "dt_s * tau_mem_inv_per_s must be <= 1");
+  at.require(dt_s * tau_syn_inv_per_s <= 1.0, "tau_syn_inv_per_s", "dt_s * tau_syn_inv_per_s must be <= 1");
+  at.require(std::isfinite(v_th), "v_th", "must be finite");
+  at.require(std::isfinite(v_leak), "v_leak", "must be finite");
+  at.require(std::isfinite(v_reset), "v_reset", "must be finite");
+  at.require(v_reset < v_th, "v_reset", "must be below v_th");
+  at.positive("surrogate_alpha", surrogate_alpha);
+  at.all_positive("v_max_mps", v_max_mps);
+}
+
+void SnnLossConfig::validate(const config::Checker& at) const {
+  at.in_range("warmup_max_steps", warmup_max_steps, 0, 1'000'000);
+  at.in_range("warmup_fraction", warmup_fraction, 0.0, 0.99);
+  at.all_non_negative("bc_axis_weights", bc_axis_weights);
+  at.in_range("rate_low", rate_low, 0.0, 1.0);
+  at.in_range("rate_high", rate_high, 0.0, 1.0);
+  at.require(rate_low <= rate_high, "rate_high", fmt::format("must be >= rate_low ({})", rate_low));
+  at.non_negative("bc_weight", bc_weight);
+  at.non_negative("jerk_weight", jerk_weight);
+  at.non_negative("rate_weight", rate_weight);
+}
+
+void AdamConfig::validate(const config::Checker& at) const {
+  at.positive("lr", lr);
+  at.in_range("beta1", beta1, 0.0, 0.999999);
+  at.in_range("beta2", beta2, 0.0, 0.999999999);
+  at.positive("eps", eps);
+  at.non_negative("weight_decay", weight_decay);
+}
+
+void SnnTrainingConfig::validate(const config::Checker& at) const {
+  at.in_range("truncation_steps", truncation_steps, 0, 1'000'000);
+  loss.validate(at.at("loss"));
+  optimiser.validate(at.at("optimiser"));
+}
+
+void SnnConfig::validate(const config::Checker& at) const {
+  model.validate(at.at("model"));
+  training.validate(at.at("training"));
+}
+
+std::optional<std::string> first_difference(const SnnModelConfig& a, const SnnModelConfig& b) {
+  const YAML::Node na = config::YamlWriter::to_node(a);
+  const YAML::Node nb = config::YamlWriter::to_node(b);
+  for (const auto& kv : na) {
+    const auto key = kv.first.as<std::string>();
+    YAML::Emitter ea, eb;
+    ea << kv.second;
+    eb << nb[key];
+    if (std::string(ea.c_str()) != eb.c_str()) return fmt::format("{}: {} vs {}", key, ea.c_str(), eb.c_str());
+  }
+  return std::nullopt;
+}
+
+}  // namespace spikeservo::snn

@@ -1,0 +1,84 @@
+#include "spikeservo/snn/snn_policy.hpp"
+
+#include "spikeservo/snn/detail/forward_kernels.hpp"
+
+#include <stdexcept>
+
+namespace spikeservo::snn {
+
+template <class S>
+SnnModel<S>::SnnModel(const SnnModelConfig& config, SnnParams<S> params)
+    : config_(config),
+      params_(std::move(params)),
+      lif_(LifConstants<S>::from(config)),
+      v_max_(config.v_max_mps.cast<S>()),
+      eps_(static_cast<S>(config.layer_norm_eps)) {
+  config_.validate(config::Checker("model"));
+  if (!params_.matches(config_)) throw std::invalid_argument("SNN parameters do not have the shapes the model config gives");
+  if (!params_.all_finite()) throw std::invalid_argument("SNN parameters hold a non-finite value");
+}
+
+template <class S>
+SnnPolicy<S>::SnnPolicy(std::shared_ptr<const SnnModel<S>> model) : model_(std::move(model)) {
+  if (!model_) throw std::invalid_argument("SnnPolicy needs a model");
+  size_buffers();
+  reset();
+}
+
+template <class S>
+void SnnPolicy<S>::size_buffers() {
+  const auto& m = model_->config();
+  state_.v.resize(m.neurons);
+  state_.i.resize(m.neurons);
+  a1_.resize(m.proj_hidden);
+  nrm_.resize(m.proj_hidden);
+  y_.resize(m.proj_hidden);
+  h_.resize(m.proj_hidden);
+  x_.resize(m.neurons);
+  rbar_.setZero(m.neurons);
+}
+
+template <class S>
+void SnnPolicy<S>::reset() {
+  state_.v.setConstant(model_->lif().v_leak);
+  state_.i.setZero();
+  rbar_.setZero();
+}
+
+template <class S>
+void SnnPolicy<S>::set_model(std::shared_ptr<const SnnModel<S>> model) {
+  if (!model) throw std::invalid_argument("SnnPolicy::set_model needs a model");
+  const bool same_sizes = model->config().neurons == model_->config().neurons &&
+                          model->config().proj_hidden == model_->config().proj_hidden;
+  model_ = std::move(model);
+  if (!same_sizes) {
+    size_buffers();
+    reset();
+  }
+}
+
+template <class S>
+SnnStep<S> SnnPolicy<S>::step(const ObsVec<S>& o) {
+  const SnnModel<S>& m = *model_;
+  const SnnParams<S>& p = m.params();
+  const auto n = static_cast<Eigen::Index>(m.config().neurons);
+  detail::affine(p.fc1_weight, p.fc1_bias.data(), o.data(), a1_.data());
+  detail::layer_norm_silu(a1_.size(), a1_.data(), p.ln_weight.data(), p.ln_bias.data(), m.layer_norm_eps(), nrm_.data(),
+                          y_.data(), h_.data());
+  detail::affine(p.fc2_weight, p.fc2_bias.data(), h_.data(), x_.data());
+  const S spikes = detail::lif_forward(m.lif(), detail::HeavisideSpike<S>{}, n, x_.data(), state_.v.data(),
+                                       state_.i.data(), rbar_.data(), static_cast<S*>(nullptr));
+  SnnStep<S> out;
+  S tanh_u[3];
+  detail::readout(p.readout_weight, p.readout_bias.data(), m.v_max_mps(), rbar_.data(), tanh_u, out.v_cmd_mps.data());
+  out.spikes = static_cast<std::uint32_t>(spikes);
+  out.rate = spikes / static_cast<S>(static_cast<double>(n) * m.lif().steps);
+  return out;
+}
+
+template class SnnModel<float>;
+template class SnnModel<double>;
+template class SnnPolicy<float>;
+template class SnnPolicy<double>;
+
+}  // namespace spikeservo::snn

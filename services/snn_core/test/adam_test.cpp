@@ -1,0 +1,90 @@
+// Adam as torch.optim.Adam (L2 weight decay in the gradient, bias correction), against a
+// two-step update computed by hand from the textbook form
+//   g += wd p;  m = b1 m + (1 - b1) g;  v = b2 v + (1 - b2) g^2;
+//   p -= lr (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps).
+#include "snn_test_support.hpp"
+#include "spikeservo/snn/adam.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+
+namespace spikeservo::snn {
+namespace {
+
+AdamConfig hand_config() {
+  AdamConfig c;
+  c.lr = 0.1;
+  c.weight_decay = 0.01;
+  return c;  // betas 0.9 / 0.999, eps 1e-8: torch's defaults
+}
+
+TEST(SnnAdam, TwoStepsMatchTheHandComputedUpdate) {
+  std::array<double, 2> p{1.0, -2.0}, m{}, v{};
+  const std::array<double, 2> g1{0.5, 0.0}, g2{-0.25, 1.0};
+  adam_update<double>(p, g1, m, v, 1, hand_config());
+  // Step 1 for p = 1: g = 0.51, m = 0.051, v = 2.601e-4, mhat = 0.51, sqrt(vhat) = 0.51:
+  // p = 1 - 0.1 * 0.51 / (0.51 + 1e-8) = 0.9000000019607843.
+  EXPECT_NEAR(p[0], 0.9000000019607843, 1e-15);
+  EXPECT_NEAR(m[0], 0.051, 1e-16);
+  EXPECT_NEAR(v[0], 2.601e-4, 1e-18);
+  // A zero gradient still moves p by ~lr through L2 decay (AdamW would move it by lr * wd * p = 0.002).
+  EXPECT_NEAR(p[1], -1.900000049999975, 1e-15);
+  adam_update<double>(p, g2, m, v, 2, hand_config());
+  EXPECT_NEAR(p[0], 0.8712293476231743, 1e-15);
+  EXPECT_NEAR(m[0], 0.02180000000196078, 1e-16);
+  EXPECT_NEAR(v[0], 3.179208999905493e-4, 1e-18);
+  EXPECT_NEAR(p[1], -1.9730331814803037, 1e-15);
+  EXPECT_NEAR(m[1], 0.09629999995, 1e-16);
+}
+
+TEST(SnnAdam, FloatUpdateTracksDouble) {
+  std::array<float, 2> pf{1.0F, -2.0F}, mf{}, vf{};
+  std::array<double, 2> pd{1.0, -2.0}, md{}, vd{};
+  for (std::uint64_t t = 1; t <= 50; ++t) {
+    const double g = std::sin(static_cast<double>(t));
+    const std::array<double, 2> gd{g, -0.5 * g};
+    const std::array<float, 2> gf{static_cast<float>(gd[0]), static_cast<float>(gd[1])};
+    adam_update<float>(pf, gf, mf, vf, t, hand_config());
+    adam_update<double>(pd, gd, md, vd, t, hand_config());
+  }
+  EXPECT_NEAR(pf[0], pd[0], 1e-5);
+  EXPECT_NEAR(pf[1], pd[1], 1e-5);
+}
+
+TEST(SnnAdam, OptimiserUpdatesEveryTensorAndCountsSteps) {
+  const SnnModelConfig m = testing::small_model(3, 4);
+  auto params = SnnParams<double>::pytorch_default(m, 1);
+  const auto start = params;
+  auto grad = SnnParams<double>::zeros(m);
+  SnnParams<double>::for_each([](std::string_view, auto& t) { t.setConstant(0.5); }, grad);
+  Adam<double> adam(hand_config(), m);
+  adam.step(params, grad);
+  adam.step(params, grad);
+  EXPECT_EQ(adam.state().step, 2U);
+  SnnParams<double>::for_each(
+      [&](std::string_view name, const auto& after, const auto& before) {
+        for (Eigen::Index k = 0; k < after.size(); ++k) {
+          std::array<double, 1> p{before.data()[k]}, mm{}, vv{};
+          const std::array<double, 1> g{0.5};
+          adam_update<double>(p, g, mm, vv, 1, hand_config());
+          adam_update<double>(p, g, mm, vv, 2, hand_config());
+          ASSERT_EQ(after.data()[k], p[0]) << name << "[" << k << "]";
+        }
+      },
+      params, start);
+}
+
+TEST(SnnAdam, RejectsAStateOfTheWrongShapeAndKeepsItsOwn) {
+  const SnnModelConfig m = testing::small_model(3, 4);
+  Adam<double> adam(AdamConfig{}, m);
+  AdamState<double> wrong{SnnParams<double>::zeros(testing::small_model(3, 5)), SnnParams<double>::zeros(testing::small_model(3, 5)), 7};
+  EXPECT_THROW(adam.set_state(wrong), std::invalid_argument);
+  EXPECT_EQ(adam.state().step, 0U);
+  AdamState<double> negative{SnnParams<double>::zeros(m), SnnParams<double>::zeros(m), 3};
+  negative.exp_avg_sq.fc1_bias[0] = -1.0;
+  EXPECT_THROW(adam.set_state(negative), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace spikeservo::snn
