@@ -93,8 +93,17 @@ std::optional<Eigen::Vector2d> EventSimulator::flow(const cv::Rect& frame_roi, d
   if (roi.width < 8 || roi.height < 8 || !(dt > 0.0)) return std::nullopt;
   // The two most recent time surfaces over the same pixels: S_now from t_last, S_prev from the
   // copy taken before this frame's events.
+  // Sample the times on at most a 2n x 2n grid before the exponential (nearest: no blending of
+  // "never fired"), then average the surfaces down to n x n.
+  const int n = cfg_.correlation_px;
+  const cv::Size sampled(std::min(roi.width, 2 * n), std::min(roi.height, 2 * n));
   auto surface_of = [&](const cv::Mat& times, double at, cv::Mat& out) {
-    cv::subtract(times(roi), cv::Scalar(at), out);  // t_last - t <= 0, -inf where none
+    if (sampled == roi.size()) {
+      times(roi).copyTo(out);
+    } else {
+      cv::resize(times(roi), out, sampled, 0, 0, cv::INTER_NEAREST);
+    }
+    out -= at;  // t_last - t <= 0, -inf where none
     out *= 1.0 / cfg_.tau_s;
     cv::exp(out, out);
   };
@@ -106,7 +115,6 @@ std::optional<Eigen::Vector2d> EventSimulator::flow(const cv::Rect& frame_roi, d
   surface_of(t_last_, t_s, s_now_);
   surface_of(t_prev_, prev_t_s_, s_prev_);
   // Phase correlation on a fixed-size grid: the surface translates with the edges that drew it.
-  const int n = cfg_.correlation_px;
   cv::resize(s_now_, s_now_, cv::Size(n, n), 0, 0, cv::INTER_AREA);
   cv::resize(s_prev_, s_prev_, cv::Size(n, n), 0, 0, cv::INTER_AREA);
   if (hann_.rows != n) cv::createHanningWindow(hann_, cv::Size(n, n), CV_64F);
@@ -116,7 +124,7 @@ std::optional<Eigen::Vector2d> EventSimulator::flow(const cv::Rect& frame_roi, d
   const cv::Point2d shift = cv::phaseCorrelate(s_prev64_, s_now64_, hann_, &response);
   last_response_ = response;
   if (!(response > cfg_.min_correlation)) return std::nullopt;
-  const double sx = static_cast<double>(roi.width) / n, sy = static_cast<double>(roi.height) / n;
+  const double sx = static_cast<double>(roi.width) / n, sy = static_cast<double>(roi.height) / n;  // grid -> sensor px
   return Eigen::Vector2d(shift.x * sx, shift.y * sy) * (static_cast<double>(k_) / dt);  // [frame px/s]
 }
 

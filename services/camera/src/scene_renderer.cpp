@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <stdexcept>
 
@@ -32,6 +33,44 @@ cv::Mat make_board_texture(const MarkerConfig& m, const RenderConfig& r) {
   return board;
 }
 
+// Outlines of the white data cells of a marker, as closed loops of cell corners (marker cell
+// units, 0..6), with no edge between two white cells: filled in one anti-aliased pass, the
+// regions show no seams where cells meet.
+std::vector<std::vector<cv::Point>> white_cell_outlines(const MarkerConfig& m) {
+  cv::Mat bits;
+  cv::aruco::drawMarker(cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50), m.id, 6, bits, 1);
+  auto white = [&](int x, int y) { return x >= 0 && y >= 0 && x < 6 && y < 6 && bits.at<std::uint8_t>(y, x) > 127; };
+  // Directed boundary edges, white on the left when walking in image axes (y down): each white
+  // cell's edges that face a non-white neighbour.
+  std::multimap<std::pair<int, int>, std::pair<int, int>> edges;
+  for (int y = 0; y < 6; ++y) {
+    for (int x = 0; x < 6; ++x) {
+      if (!white(x, y)) continue;
+      if (!white(x, y - 1)) edges.insert({{x + 1, y}, {x, y}});
+      if (!white(x - 1, y)) edges.insert({{x, y}, {x, y + 1}});
+      if (!white(x, y + 1)) edges.insert({{x, y + 1}, {x + 1, y + 1}});
+      if (!white(x + 1, y)) edges.insert({{x + 1, y + 1}, {x + 1, y}});
+    }
+  }
+  std::vector<std::vector<cv::Point>> loops;
+  while (!edges.empty()) {
+    auto it = edges.begin();
+    const auto start = it->first;
+    std::vector<cv::Point> loop{cv::Point(start.first, start.second)};
+    auto at = it->second;
+    edges.erase(it);
+    while (at != start) {
+      loop.emplace_back(at.first, at.second);
+      auto next = edges.find(at);
+      if (next == edges.end()) break;  // cannot happen for cell outlines; stop rather than spin
+      at = next->second;
+      edges.erase(next);
+    }
+    loops.push_back(std::move(loop));
+  }
+  return loops;
+}
+
 // Room texture: 0.5 m floor tiles, wall stripes, a plain ceiling; low contrast, so that the
 // board stays the strongest feature, but not a clean background.
 double room_shade(int face, const Eigen::Vector3d& h) {
@@ -57,6 +96,7 @@ SceneRenderer::SceneRenderer(const WorldConfig& world, const CameraConfig& confi
     : world_(world), cfg_(config), camera_(camera) {
   mips_.push_back(make_board_texture(world.marker, config.render));
   quiet_px_ = (mips_.front().cols - 6 * config.render.texture_px_per_cell) / 2;
+  white_outlines_ = white_cell_outlines(world.marker);
   while (mips_.back().cols > 24) {
     cv::Mat next;
     cv::resize(mips_.back(), next, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
@@ -202,45 +242,38 @@ void SceneRenderer::render_board() {
   }
   cv::fillConvexPoly(frame_, quad.data(), 4, cv::Scalar(cfg_.render.board_albedo_white), cv::LINE_AA, kShift);
   const int k = b.supersample;
-  cv::Rect src_rect(0, 0, tex.cols, tex.rows);
-  cv::Rect box = b.box;
   if (k == 1) {
-    // Only the marker square (plus two texels of quiet zone) carries texture.
-    const double scale = static_cast<double>(tex.cols) / mips_.front().cols;
-    const int q = static_cast<int>(std::floor(quiet_px_ * scale)) - 2;
-    const int side = static_cast<int>(std::ceil((mips_.front().cols - 2 * quiet_px_) * scale)) + 4;
-    src_rect = cv::Rect(q, q, side, side) & src_rect;
+    // A large board is piecewise constant: exact anti-aliased polygons, whatever its size, cost
+    // about what its outline does (a full-frame warp cost ~1 ms). Cell corners map through the
+    // texture's homography; texel edges lie at -0.5 of texel centres.
     const cv::Matx33d tex_to_image = image_to_tex.inv();
-    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
-    for (const auto& c : {cv::Vec3d(src_rect.x - 0.5, src_rect.y - 0.5, 1), cv::Vec3d(src_rect.br().x - 0.5, src_rect.y - 0.5, 1),
-                          cv::Vec3d(src_rect.x - 0.5, src_rect.br().y - 0.5, 1),
-                          cv::Vec3d(src_rect.br().x - 0.5, src_rect.br().y - 0.5, 1)}) {
-      const cv::Vec3d p = tex_to_image * c;
-      x0 = std::min(x0, p[0] / p[2]);
-      y0 = std::min(y0, p[1] / p[2]);
-      x1 = std::max(x1, p[0] / p[2]);
-      y1 = std::max(y1, p[1] / p[2]);
+    const double texels_per_cell = static_cast<double>(cfg_.render.texture_px_per_cell) * tex.cols / mips_.front().cols;
+    const double origin = quiet_px_ * static_cast<double>(tex.cols) / mips_.front().cols - 0.5;
+    auto to_image = [&](double cx, double cy) {
+      const cv::Vec3d p = tex_to_image * cv::Vec3d(origin + cx * texels_per_cell, origin + cy * texels_per_cell, 1.0);
+      return cv::Point(static_cast<int>(std::lround(p[0] / p[2] * (1 << kShift))),
+                       static_cast<int>(std::lround(p[1] / p[2] * (1 << kShift))));
+    };
+    const std::array<cv::Point, 4> square{to_image(0, 0), to_image(6, 0), to_image(6, 6), to_image(0, 6)};
+    cv::fillConvexPoly(frame_, square.data(), 4, cv::Scalar(cfg_.render.board_albedo_black), cv::LINE_AA, kShift);
+    outline_px_.resize(white_outlines_.size());
+    for (std::size_t i = 0; i < white_outlines_.size(); ++i) {
+      outline_px_[i].clear();
+      for (const cv::Point& c : white_outlines_[i]) outline_px_[i].push_back(to_image(c.x, c.y));
     }
-    box = cv::Rect(cv::Point(static_cast<int>(std::floor(x0)) - 1, static_cast<int>(std::floor(y0)) - 1),
-                   cv::Point(static_cast<int>(std::ceil(x1)) + 2, static_cast<int>(std::ceil(y1)) + 2)) &
-          b.box;
-    if (box.empty()) return;
+    cv::fillPoly(frame_, outline_px_, cv::Scalar(cfg_.render.board_albedo_white), cv::LINE_AA, kShift);
+    return;
   }
-  // Output sample (xs, ys) of the box sits at image (box.x + (xs + 0.5)/k - 0.5, ...).
-  const double c = 0.5 / k - 0.5;
+  // A small board: 2x2 supersampled warp of the minified texture inside its box, then averaged.
+  const cv::Rect box = b.box;
+  const double c = 0.5 / k - 0.5;  // output sample (xs, ys) sits at image (box.x + (xs + 0.5)/k - 0.5, ...)
   const cv::Matx33d sample_to_image(1.0 / k, 0, box.x + c, 0, 1.0 / k, box.y + c, 0, 0, 1);
-  const cv::Matx33d tex_to_sub(1, 0, -src_rect.x, 0, 1, -src_rect.y, 0, 0, 1);
-  const cv::Matx33d sample_to_tex = tex_to_sub * image_to_tex * sample_to_image;
+  const cv::Matx33d sample_to_tex = image_to_tex * sample_to_image;
   cv::Mat roi = frame_(box);
-  if (k == 1) {
-    cv::warpPerspective(tex(src_rect), roi, sample_to_tex, roi.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                        cv::BORDER_TRANSPARENT);
-  } else {
-    cv::resize(roi, supersampled_, cv::Size(roi.cols * k, roi.rows * k), 0, 0, cv::INTER_NEAREST);
-    cv::warpPerspective(tex, supersampled_, sample_to_tex, supersampled_.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                        cv::BORDER_TRANSPARENT);
-    cv::resize(supersampled_, roi, roi.size(), 0, 0, cv::INTER_AREA);
-  }
+  cv::resize(roi, supersampled_, cv::Size(roi.cols * k, roi.rows * k), 0, 0, cv::INTER_NEAREST);
+  cv::warpPerspective(tex, supersampled_, sample_to_tex, supersampled_.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                      cv::BORDER_TRANSPARENT);
+  cv::resize(supersampled_, roi, roi.size(), 0, 0, cv::INTER_AREA);
 }
 
 void SceneRenderer::apply_sensor_effects() {

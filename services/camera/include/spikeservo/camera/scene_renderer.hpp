@@ -4,9 +4,11 @@
 //
 // Cost control ("re-render only what changes"): the room is ray-cast at a fraction of the
 // resolution and upsampled (it is smooth by design, and skipped when the board covers the whole
-// frame); the board is warped only inside its projected bounding box, from the mip level of its
-// texture that matches its size, supersampled 2x2 only when it is small (minified texture). The
-// result depends only on the pose and the episode seed.
+// frame). A large board (cells of supersample_below_cell_px or more) is drawn as exact
+// anti-aliased polygons: the board, the black square, and the white data regions as seamless
+// outlines. A small board is warped inside its box from the mip level of its texture that matches
+// its size, 2x2 supersampled (minified texture). The result depends only on the pose and the
+// episode seed.
 
 #include "spikeservo/camera/camera_config.hpp"
 #include "spikeservo/camera/pinhole_camera.hpp"
@@ -53,6 +55,8 @@ class SceneRenderer {
   const PinholeCamera& camera_;
   std::vector<cv::Mat> mips_;  // board texture pyramid, level 0 finest
   int quiet_px_ = 0;           // quiet-zone width at level 0 [texels]
+  std::vector<std::vector<cv::Point>> white_outlines_;  // white data regions, marker cell corners
+  std::vector<std::vector<cv::Point>> outline_px_;      // the same in the image (scratch)
   cv::Mat frame_;              // CV_8UC1, full resolution
   cv::Mat room_small_;         // low-resolution room
   cv::Mat supersampled_;       // scratch for small boards
