@@ -8,6 +8,7 @@
 #include "spikeservo/testing/service_set.hpp"
 
 #include <benchmark/benchmark.h>
+#include "spikeservo/common/benchmark_main.hpp"
 #include "spikeservo/dds/wait_set.hpp"
 #include "spikeservo/expert/pid_expert.hpp"
 
@@ -151,10 +152,4 @@ BENCHMARK_CAPTURE(BM_MultiProcessLockstep, udp_loopback, std::string("spikeservo
 }  // namespace
 }  // namespace spikeservo
 
-int main(int argc, char** argv) {
-  spikeservo::keep_heap_resident();
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+SPIKESERVO_BENCHMARK_MAIN()

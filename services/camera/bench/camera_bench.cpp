@@ -4,9 +4,9 @@
 #include "spikeservo/common/process_tuning.hpp"
 
 #include <benchmark/benchmark.h>
+#include "spikeservo/common/benchmark_main.hpp"
 #include <opencv2/core/utility.hpp>
 
-#include <cstdlib>
 
 namespace spikeservo::camera {
 namespace {
@@ -85,11 +85,4 @@ BENCHMARK(BM_CameraApproach600)->Arg(640)->Arg(320)->ArgName("width")->Unit(benc
 }  // namespace
 }  // namespace spikeservo::camera
 
-int main(int argc, char** argv) {
-  spikeservo::keep_heap_resident();
-  if (const char* t = std::getenv("CV_THREADS")) cv::setNumThreads(std::atoi(t));
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+SPIKESERVO_BENCHMARK_MAIN()

@@ -3,7 +3,7 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 
 #include <benchmark/benchmark.h>
-#include <malloc.h>
+#include "spikeservo/common/benchmark_main.hpp"
 
 namespace spikeservo::harness {
 namespace {
@@ -30,11 +30,4 @@ BENCHMARK(BM_InProcessEpisode600)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace spikeservo::harness
 
-int main(int argc, char** argv) {
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+SPIKESERVO_BENCHMARK_MAIN()

@@ -2,7 +2,7 @@
 #include "spikeservo/physics/physics_sim.hpp"
 
 #include <benchmark/benchmark.h>
-#include <malloc.h>
+#include "spikeservo/common/benchmark_main.hpp"
 
 namespace spikeservo::physics {
 namespace {
@@ -42,11 +42,4 @@ BENCHMARK(BM_ControlStep);
 }  // namespace
 }  // namespace spikeservo::physics
 
-int main(int argc, char** argv) {
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);  // page faults cost ~15 us here: keep freed memory
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+SPIKESERVO_BENCHMARK_MAIN()

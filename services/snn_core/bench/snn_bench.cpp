@@ -7,6 +7,7 @@
 #include "spikeservo/snn/snn_trainer.hpp"
 
 #include <benchmark/benchmark.h>
+#include "spikeservo/common/benchmark_main.hpp"
 
 #include <cmath>
 #include <memory>
@@ -121,10 +122,4 @@ BENCHMARK(BM_BackwardEpisode600)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace spikeservo::snn
 
-int main(int argc, char** argv) {
-  spikeservo::keep_heap_resident();
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+SPIKESERVO_BENCHMARK_MAIN()
