@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Starts services, each as its own process, and returns once they have discovered each other.
 #
-#   deploy/up.sh [--run-dir D] [--timeout S] [service ...]     (default: physics expert)
+#   deploy/up.sh [--run-dir D] [--timeout S] [service ...]     (default: every service: physics expert camera)
 #
 # Logs and pid files go to the run directory (--run-dir, $SPIKESERVO_RUN_DIR, default run/).
 # The DDS domain is $SPIKESERVO_DOMAIN (else $ROS_DOMAIN_ID, else 0). Extra arguments for one
