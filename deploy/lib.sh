@@ -2,7 +2,7 @@
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build_dir=${SPIKESERVO_BUILD_DIR:-$root/build}
 run_dir=${SPIKESERVO_RUN_DIR:-$root/run}
-all_services=(physics expert camera)
+all_services=(physics expert camera snn_inference snn_learner)
 
 die() { echo "$(basename "$0"): $*" >&2; exit 1; }
 say() { echo "[$(basename "$0" .sh)] $*"; }

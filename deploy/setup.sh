@@ -13,6 +13,8 @@ packages=(
   libeigen3-dev libbullet-dev libopencv-dev libopencv-contrib-dev
   # CLI, logging, config, JSON
   libcli11-dev libspdlog-dev libyaml-cpp-dev nlohmann-json3-dev
+  # CRC-32 of published weights
+  zlib1g-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # scripts: process control, JSON in shell, network namespaces

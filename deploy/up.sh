@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Starts services, each as its own process, and returns once they have discovered each other.
 #
-#   deploy/up.sh [--run-dir D] [--timeout S] [service ...]     (default: every service: physics expert camera)
+#   deploy/up.sh [--run-dir D] [--timeout S] [service ...]   (default: physics expert camera)
+#   deploy/up.sh train                  physics (waiting for the camera), camera, expert, snn_inference, snn_learner
+#   deploy/up.sh fly-expert             physics, camera, expert; the expert selected
+#   deploy/up.sh fly-snn --weights W    physics, camera, expert, snn_inference flying W; the SNN selected
 #
 # Logs and pid files go to the run directory (--run-dir, $SPIKESERVO_RUN_DIR, default run/).
 # The DDS domain is $SPIKESERVO_DOMAIN (else $ROS_DOMAIN_ID, else 0). Extra arguments for one
@@ -12,16 +15,33 @@ source "$(dirname "$0")/lib.sh"
 
 timeout=20
 services=()
+profile=
+weights=
 while [ $# -gt 0 ]; do
   case "$1" in
     --run-dir) run_dir=$2; shift 2 ;;
     --timeout) timeout=$2; shift 2 ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    --weights) weights=$2; shift 2 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     -*) die "unknown option $1" ;;
-    *) is_service "$1" || die "unknown service '$1' (known: ${all_services[*]})"; services+=("$1"); shift ;;
+    train|fly-expert|fly-snn) profile=$1; shift ;;
+    *) is_service "$1" || die "unknown service or profile '$1' (services: ${all_services[*]}; profiles: train fly-expert fly-snn)"
+       services+=("$1"); shift ;;
   esac
 done
-[ ${#services[@]} -gt 0 ] || services=("${all_services[@]}")
+case "$profile" in
+  train)
+    services=(physics camera expert snn_inference snn_learner)
+    export SPIKESERVO_ARGS_PHYSICS="--set lockstep.await_features=true ${SPIKESERVO_ARGS_PHYSICS:-}" ;;
+  fly-expert) services=(physics camera expert) ;;
+  fly-snn)
+    [ -n "$weights" ] || die "fly-snn needs --weights FILE (e.g. run/train/checkpoints/latest.safetensors)"
+    [ -f "$weights" ] || die "no weights file $weights"
+    services=(physics camera expert snn_inference)
+    export SPIKESERVO_ARGS_SNN_INFERENCE="--weights $(cd "$(dirname "$weights")" && pwd)/$(basename "$weights") ${SPIKESERVO_ARGS_SNN_INFERENCE:-}" ;;
+  "") [ -z "$weights" ] || die "--weights goes with the fly-snn profile" ;;
+esac
+[ ${#services[@]} -gt 0 ] || services=(physics expert camera)
 export SPIKESERVO_RUN_DIR=$run_dir
 mkdir -p "$run_dir"
 domain_id > "$run_dir/domain"
@@ -49,4 +69,8 @@ if ! "$build_dir/bin/spikeservo" status --wait "$wanted" --timeout "$timeout" --
   done
   die "services did not connect within ${timeout} s (stop them with deploy/down.sh)"
 fi
-say "up: ${services[*]} on DDS domain $(domain_id), run dir $run_dir"
+case "$profile" in
+  fly-expert) "$build_dir/bin/spikeservo" select expert --log-level error >/dev/null ;;
+  fly-snn) "$build_dir/bin/spikeservo" select snn --log-level error >/dev/null ;;
+esac
+say "up: ${services[*]} on DDS domain $(domain_id), run dir $run_dir${profile:+ (profile $profile)}"

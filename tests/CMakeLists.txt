@@ -22,3 +22,11 @@ spikeservo_unit_test(camera_service_test
   LABELS multiprocess
   TIMEOUT 180)
 add_dependencies(camera_service_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera)
+
+spikeservo_unit_test(snn_services_test
+  SOURCES snn_services_test.cpp
+  DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters spikeservo_snn_core nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 300)
+add_dependencies(snn_services_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert spikeservo_camera
+                 spikeservo_snn_inference spikeservo_snn_learner)

@@ -206,8 +206,11 @@ TEST_F(LockstepTest, NonFiniteAndOutOfRangeCommandsAreRejectedNeverApplied) {
 TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMissedDeadlines) {
   // Capped at 250 steps/s so that the kill, sent when the test sees step 30, lands mid-episode
   // however late the test sees that State; the cap does not change the results.
+  // source_lost_after_missed_steps=0: the episode runs to its end on the watchdog, so every
+  // held step can be checked (the SOURCE_LOST ending has its own test).
   ServiceSet services({"physics", "expert"},
-                      {{"physics", "--set lockstep.command_deadline_s=0.02 --set lockstep.max_steps_per_s=250"}});
+                      {{"physics", "--set lockstep.command_deadline_s=0.02 --set lockstep.max_steps_per_s=250 "
+                                   "--set lockstep.source_lost_after_missed_steps=0"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   auto client = std::make_unique<TestClient>(services.domain());
   ASSERT_TRUE(client->physics_matched(dds::topics::kState, true, 2));

@@ -27,6 +27,7 @@ std::string_view to_string(EpisodeOutcome outcome) {
     case EpisodeOutcome::OutOfBounds: return "out_of_bounds";
     case EpisodeOutcome::Aborted: return "aborted";
     case EpisodeOutcome::Rejected: return "rejected";
+    case EpisodeOutcome::SourceLost: return "source_lost";
   }
   return "invalid";
 }

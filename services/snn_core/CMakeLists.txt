@@ -3,15 +3,16 @@
 # spikeservo-snn replays a policy over recorded observations (docs/snn.md).
 spikeservo_library(spikeservo_snn_core
   SOURCES src/snn_config.cpp src/snn_params.cpp src/snn_policy.cpp src/snn_bptt.cpp src/adam.cpp
-          src/snn_trainer.cpp src/safetensors.cpp src/snn_checkpoint.cpp src/csv_table.cpp
+          src/snn_trainer.cpp src/safetensors.cpp src/snn_checkpoint.cpp src/csv_table.cpp src/snn_weights_packet.cpp
   PUBLIC_DEPS spikeservo_common
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json ZLIB::ZLIB)
 
 spikeservo_executable(spikeservo-snn SOURCES tools/spikeservo_snn.cpp DEPS spikeservo_snn_core)
 
 spikeservo_unit_test(snn_core_test
   SOURCES test/lif_test.cpp test/snn_policy_test.cpp test/snn_gradient_test.cpp test/adam_test.cpp
           test/snn_learning_test.cpp test/snn_checkpoint_test.cpp test/csv_table_test.cpp test/snn_cli_test.cpp
+          test/snn_weights_packet_test.cpp
   DEPS spikeservo_snn_core nlohmann_json::nlohmann_json
   TIMEOUT 120)
 if(TARGET snn_core_test)

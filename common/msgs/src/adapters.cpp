@@ -30,7 +30,7 @@ std::optional<EpisodeEvent> event_from_wire(std::uint8_t v) {
   return std::nullopt;
 }
 std::optional<EpisodeOutcome> outcome_from_wire(std::uint8_t v) {
-  if (v > static_cast<std::uint8_t>(EpisodeOutcome::Rejected)) return std::nullopt;
+  if (v > static_cast<std::uint8_t>(EpisodeOutcome::SourceLost)) return std::nullopt;
   return static_cast<EpisodeOutcome>(v);
 }
 }  // namespace
@@ -46,6 +46,8 @@ static_assert(static_cast<std::uint8_t>(EpisodeOutcome::OutOfBounds) ==
               wire::EpisodeStatus_Constants::OUTCOME_OUT_OF_BOUNDS);
 static_assert(static_cast<std::uint8_t>(EpisodeOutcome::Aborted) == wire::EpisodeStatus_Constants::OUTCOME_ABORTED);
 static_assert(static_cast<std::uint8_t>(EpisodeOutcome::Rejected) == wire::EpisodeStatus_Constants::OUTCOME_REJECTED);
+static_assert(static_cast<std::uint8_t>(EpisodeOutcome::SourceLost) ==
+              wire::EpisodeStatus_Constants::OUTCOME_SOURCE_LOST);
 static_assert(static_cast<std::uint8_t>(EpisodeEvent::Started) == wire::EpisodeStatus_Constants::EVENT_STARTED);
 static_assert(static_cast<std::uint8_t>(EpisodeEvent::Finished) == wire::EpisodeStatus_Constants::EVENT_FINISHED);
 
@@ -147,6 +149,9 @@ wire::EpisodeRequest to_msg(const EpisodeRequest& r) {
   m.yaw0_rad(r.pose.yaw_rad);
   m.num_steps(r.num_steps);
   m.source(source_to_wire(r.source));
+  auto& schedule = m.source_schedule();
+  schedule.resize(r.source_schedule.size());
+  for (std::size_t k = 0; k < schedule.size(); ++k) schedule[k] = source_to_wire(r.source_schedule[k]);
   return m;
 }
 
@@ -160,6 +165,12 @@ std::optional<EpisodeRequest> from_msg(const wire::EpisodeRequest& m) {
   r.pose.yaw_rad = m.yaw0_rad();
   r.num_steps = m.num_steps();
   r.source = *source;
+  r.source_schedule.reserve(m.source_schedule().size());
+  for (const std::uint8_t v : m.source_schedule()) {
+    const auto s = source_from_wire(v);
+    if (!s) return std::nullopt;
+    r.source_schedule.push_back(*s);
+  }
   return r;
 }
 
@@ -175,6 +186,7 @@ wire::EpisodeStatus to_msg(const EpisodeStatus& s) {
   m.rejected_commands(s.rejected_commands);
   m.sim_time_s(s.sim_time_s);
   m.wall_time_s(s.wall_time_s);
+  m.physics_time_s(s.physics_time_s);
   m.final_p_w(vec(s.final_p_W));
   m.final_v_w(vec(s.final_v_W));
   return m;
@@ -195,6 +207,7 @@ std::optional<EpisodeStatus> from_msg(const wire::EpisodeStatus& m) {
   s.rejected_commands = m.rejected_commands();
   s.sim_time_s = m.sim_time_s();
   s.wall_time_s = m.wall_time_s();
+  s.physics_time_s = m.physics_time_s();
   s.final_p_W = vec(m.final_p_w());
   s.final_v_W = vec(m.final_v_w());
   return s;
@@ -274,6 +287,31 @@ SnnTelemetrySample from_msg(const wire::SnnTelemetry& m) {
   t.v_cmd = m.v_cmd();
   t.compute_time_s = m.compute_time_s();
   return t;
+}
+
+static_assert(SnnWeightsUpdate::kFormatSafetensors == wire::SnnWeights_Constants::FORMAT_SAFETENSORS);
+
+wire::SnnWeights to_msg(const SnnWeightsUpdate& w) {
+  wire::SnnWeights m;
+  m.version(w.version);
+  m.format(w.format);
+  m.crc32(w.crc32);
+  m.episodes_trained(w.episodes_trained);
+  // The IDL bounds the note to 256 characters; a longer one is cut rather than refused.
+  m.note(w.note.substr(0, 255));
+  m.blob(w.blob);
+  return m;
+}
+
+SnnWeightsUpdate from_msg(const wire::SnnWeights& m) {
+  SnnWeightsUpdate w;
+  w.version = m.version();
+  w.format = m.format();
+  w.crc32 = m.crc32();
+  w.episodes_trained = m.episodes_trained();
+  w.note = m.note().to_string();
+  w.blob = m.blob();
+  return w;
 }
 
 }  // namespace spikeservo::msgs

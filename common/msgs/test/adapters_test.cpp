@@ -61,13 +61,18 @@ TEST(AdaptersTest, CommandRoundTripsAndUnknownSourceIsRejected) {
 }
 
 TEST(AdaptersTest, EpisodeRequestAndStatusRoundTrip) {
-  EpisodeRequest r{11, 0xFFFFFFFFFFFFFFFFULL, {{-1.5, 0.5, 0.8}, 0.1}, 600, CommandSource::Snn};
+  EpisodeRequest r{11, 0xFFFFFFFFFFFFFFFFULL, {{-1.5, 0.5, 0.8}, 0.1}, 3, CommandSource::Snn,
+                   {CommandSource::Expert, CommandSource::Snn, CommandSource::External}};
   const auto r2 = from_msg(to_msg(r));
   ASSERT_TRUE(r2);
   EXPECT_EQ(r2->seed, r.seed);
   EXPECT_EQ(r2->pose.p_W, r.pose.p_W);
-  EXPECT_EQ(r2->num_steps, 600U);
+  EXPECT_EQ(r2->num_steps, 3U);
   EXPECT_EQ(r2->source, CommandSource::Snn);
+  EXPECT_EQ(r2->source_schedule, r.source_schedule);
+  auto bad_schedule = to_msg(r);
+  bad_schedule.source_schedule()[1] = 9;
+  EXPECT_FALSE(from_msg(bad_schedule)) << "an unknown source anywhere in the schedule rejects the request";
 
   EpisodeStatus s;
   s.episode_id = 11;
@@ -119,6 +124,22 @@ TEST(AdaptersTest, FeaturesAndTelemetryRoundTrip) {
   EXPECT_EQ(t2.mean_rate, t.mean_rate);
   EXPECT_EQ(t2.v_cmd, t.v_cmd);
   EXPECT_EQ(t2.spike_count, 123U);
+}
+
+TEST(MsgAdapters, SnnWeightsRoundTripKeepsTheBlobAndCutsAnOverlongNote) {
+  SnnWeightsUpdate w;
+  w.version = 7;
+  w.crc32 = 0xDEADBEEF;
+  w.episodes_trained = 300;
+  w.note = std::string(400, 'n');
+  w.blob = {1, 2, 3, 250};
+  const SnnWeightsUpdate w2 = from_msg(to_msg(w));
+  EXPECT_EQ(w2.version, 7U);
+  EXPECT_EQ(w2.format, SnnWeightsUpdate::kFormatSafetensors);
+  EXPECT_EQ(w2.crc32, 0xDEADBEEFU);
+  EXPECT_EQ(w2.episodes_trained, 300U);
+  EXPECT_EQ(w2.blob, w.blob);
+  EXPECT_EQ(w2.note.size(), 255U);
 }
 
 }  // namespace

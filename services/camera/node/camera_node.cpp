@@ -93,7 +93,9 @@ class CameraNode {
                    state_msg_.step());
       return;
     }
-    if (state->episode_id != episode_id_) {
+    // A new id, or the same id requested again (State(0) once more): the time surface and the
+    // noise stream start over, so a re-run reproduces the first one.
+    if (state->episode_id != episode_id_ || state->step == 0) {
       episode_id_ = state->episode_id;
       pipeline_.reset(episode_id_, seed_for(episode_id_));
       reporter_.set_state(dds::NodeState::Running);

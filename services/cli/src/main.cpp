@@ -15,6 +15,9 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 #include "spikeservo/msgs/adapters.hpp"
 #include "spikeservo/physics/physics_config.hpp"
+#include "spikeservo/snn/snn_checkpoint.hpp"
+#include "spikeservo/snn/snn_weights_packet.hpp"
+#include "spikeservo/snn_inference/snn_inference_config.hpp"
 
 #include <spdlog/spdlog.h>
 #include <opencv2/imgcodecs.hpp>
@@ -23,6 +26,7 @@
 #include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
+#include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
 #include <unistd.h>
 
@@ -30,6 +34,7 @@
 #include <cstdio>
 #include <fmt/format.h>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <thread>
 
@@ -164,6 +169,54 @@ int select_source(const SelectArgs& a, const CliConfig& cfg, dds::NodeRuntime& r
   j["selected"] = std::string(to_string(*source));
   j["effective_step"] = a.at_step;
   j["episode_id"] = a.episode_id;
+  std::cout << j.dump() << std::endl;
+  return 0;
+}
+
+struct WeightsPublishArgs {
+  std::filesystem::path file;
+  std::uint32_t version = 1;
+  std::string note;  // default: the file name
+  std::filesystem::path inference_config;
+};
+
+// Loads and checks a weights file against the model snn_inference expects. Before any DDS entity:
+// a bad file is one line on stderr and exit 2, and nothing is published.
+SnnWeightsUpdate weights_packet(const WeightsPublishArgs& a) {
+  const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(a.inference_config);
+  snn::SnnWeights w;
+  try {
+    w = snn::load_weights(a.file, &inference.model);
+  } catch (const snn::CheckpointError& e) {
+    throw std::invalid_argument(e.what());  // starts with the file name
+  }
+  // Re-encoded from what was checked: the blob carries the model metadata, whatever wrote the file.
+  return snn::make_weights_packet(snn::encode_weights(w.model, w.params), a.version, 0,
+                                  a.note.empty() ? a.file.filename().string() : a.note);
+}
+
+// Publishes weights on the latched SnnWeights topic and waits until every matched reader (the
+// inference service) acknowledged them. The sample lives as long as this process: a reader that
+// starts later does not get it.
+int weights_publish(const SnnWeightsUpdate& packet, const CliConfig& cfg, dds::NodeRuntime& rt) {
+  dds::Participant p(rt.participant);
+  dds::Writer<wire::SnnWeightsPubSubType> writer(p, std::string(dds::topics::kSnnWeights), dds::qos::kLatched);
+  if (!writer.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
+    return no_answer(fmt::format("no snn_inference service answered on DDS domain {} within {:.1f} s "
+                                 "(nothing published)",
+                                 rt.participant.domain_id, cfg.connect_timeout_s));
+  }
+  writer.write(msgs::to_msg(packet));
+  if (!writer.wait_for_acknowledgments(ms(cfg.ack_timeout_s))) {
+    return no_answer(fmt::format("SnnWeights version {} was not acknowledged within {:.1f} s", packet.version,
+                                 cfg.ack_timeout_s));
+  }
+  nlohmann::ordered_json j;
+  j["published"] = true;
+  j["version"] = packet.version;
+  j["bytes"] = packet.blob.size();
+  j["crc32"] = fmt::format("{:08x}", packet.crc32);
+  j["readers"] = writer.matched_count();
   std::cout << j.dump() << std::endl;
   return 0;
 }
@@ -344,6 +397,20 @@ int run(int argc, char** argv) {
   auto* snapshot_cmd = app.add_subcommand("snapshot", "write the camera's current view, detection drawn, as an image");
   snapshot_cmd->add_option("--out", snap.out, "output file (.png, .jpg)")->capture_default_str();
 
+  WeightsPublishArgs wp;
+  wp.inference_config = config_dir() / "snn_inference.yaml";
+  auto* weights_cmd = app.add_subcommand("weights", "SNN weights for the inference service");
+  weights_cmd->require_subcommand(1);
+  auto* publish_cmd =
+      weights_cmd->add_subcommand("publish", "check a weights file and publish it on the latched SnnWeights topic");
+  publish_cmd->add_option("file", wp.file, "safetensors weights file")->required();
+  publish_cmd->add_option("--version", wp.version, "SnnWeights version (> 0)")
+      ->capture_default_str()
+      ->check(CLI::Range(1U, std::numeric_limits<std::uint32_t>::max()));
+  publish_cmd->add_option("--note", wp.note, "free text sent with the weights (default: the file name)");
+  publish_cmd->add_option("--inference-config", wp.inference_config, "snn_inference config whose model the file must fit")
+      ->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   init_logging("cli", options.log_level);
   const auto cfg = options.load_config<CliConfig>();
@@ -353,6 +420,11 @@ int run(int argc, char** argv) {
     if (ep.in_process) return episode_in_process(ep, r, world);
     dds::NodeRuntime rt = dds::make_node_runtime(options);
     return episode_over_dds(ep, r, world, cfg, rt);
+  }
+  if (publish_cmd->parsed()) {
+    const SnnWeightsUpdate packet = weights_packet(wp);
+    dds::NodeRuntime rt = dds::make_node_runtime(options);
+    return weights_publish(packet, cfg, rt);
   }
   dds::NodeRuntime rt = dds::make_node_runtime(options);
   if (select_cmd->parsed()) return select_source(sel, cfg, rt);

@@ -12,6 +12,7 @@
 #include <spikeservo/msg/CommandPubSubTypes.h>
 #include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/FeaturesPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
@@ -45,6 +46,11 @@ class PhysicsNode {
     }
     idle_ws_.attach(request_reader_.data_condition()).attach(select_reader_.data_condition()).attach(shutdown_.guard());
     step_ws_.attach(command_reader_.data_condition()).attach(shutdown_.guard());
+    if (cfg_.mode == PhysicsMode::Lockstep && cfg_.lockstep.await_features) {
+      features_reader_.emplace(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream);
+      reporter_.track(*features_reader_);
+      step_ws_.attach(features_reader_->data_condition());
+    }
     pace_ws_.attach(shutdown_.guard());
   }
 
@@ -81,7 +87,7 @@ class PhysicsNode {
       EpisodeRequest bad;
       bad.episode_id = m.episode_id();
       bad.seed = m.seed();
-      reject(bad, fmt::format("unknown source value {}", m.source()));
+      reject(bad, fmt::format("unknown source value (source {} or an entry of source_schedule)", m.source()));
     }
     return std::nullopt;
   }
@@ -126,6 +132,8 @@ class PhysicsNode {
     spdlog::info("episode {} started: {} steps from [{:.3f}, {:.3f}, {:.3f}] m, source {}", req.episode_id,
                  req.num_steps, req.pose.p_W.x(), req.pose.p_W.y(), req.pose.p_W.z(), to_string(sim_.active_source()));
     rejected_logged_ = 0;
+    late_features_ = 0;
+    physics_time_s_ = 0.0;
     if (cfg_.mode == PhysicsMode::Lockstep) {
       lockstep_loop();
     } else {
@@ -137,6 +145,7 @@ class PhysicsNode {
     state_writer_.write(state_msg_);
     EpisodeStatus done = sim_.finish_status();
     done.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    done.physics_time_s = physics_time_s_;
     publish_status(done);
     spdlog::info("episode {} {}: {} ({} steps, {} missed deadlines, {} rejected, {:.0f} steps/s)", req.episode_id,
                  to_string(done.outcome), done.reason, done.steps_completed, done.missed_deadlines,
@@ -166,6 +175,25 @@ class PhysicsNode {
   void publish_step() {
     msgs::to_msg(sim_.begin_step(), state_msg_);
     state_writer_.write(state_msg_);
+  }
+
+  // Integrates one control period, timing it for EpisodeStatus.physics_time_s.
+  template <class F>
+  void integrate(F&& f) {
+    const auto t = Clock::now();
+    f();
+    physics_time_s_ += std::chrono::duration<double>(Clock::now() - t).count();
+  }
+
+  // Lockstep with await_features: has the camera answered the current step? Stale samples are
+  // dropped. With no camera matched there is nothing to wait for.
+  bool features_arrived() {
+    if (!features_reader_ || features_reader_->matched_count() == 0) return true;
+    bool arrived = false;
+    while (features_reader_->take(features_msg_)) {
+      arrived |= features_msg_.episode_id() == sim_.request().episode_id && features_msg_.step() == sim_.step();
+    }
+    return arrived;
   }
 
   enum class Answer { Accepted, Rejected, None };
@@ -225,10 +253,16 @@ class PhysicsNode {
       const auto deadline = Clock::now() + deadline_dt;
       VelocityCommand cmd;
       Answer answer = Answer::None;
+      bool features = false;
       for (;;) {
-        answer = take_commands(false, cmd);
-        if (answer != Answer::None || shutdown_.requested()) break;
+        if (answer == Answer::None) answer = take_commands(false, cmd);
+        features = features || features_arrived();
+        if ((answer != Answer::None && features) || shutdown_.requested()) break;
         if (!step_ws_.wait_until(deadline) && Clock::now() >= deadline) break;
+      }
+      if (!features && ++late_features_ <= 10) {
+        spdlog::warn("no Features for step {} within {:.3f} s; stepping without the camera{}", sim_.step(),
+                     cfg_.lockstep.command_deadline_s, late_features_ == 10 ? " (not logged again this episode)" : "");
       }
       if (shutdown_.requested() && answer == Answer::None) {
         sim_.abort("shutdown requested");
@@ -236,7 +270,7 @@ class PhysicsNode {
       }
       if (answer == Answer::Accepted) {
         since_command_s = 0.0;
-        sim_.apply(cmd);
+        integrate([&] { sim_.apply(cmd); });
         continue;
       }
       since_command_s += cfg_.control_period_s;
@@ -244,8 +278,10 @@ class PhysicsNode {
         spdlog::warn("no command from {} for step {} within {:.3f} s: watchdog (zero velocity)",
                      to_string(sim_.active_source()), sim_.step(), cfg_.lockstep.command_deadline_s);
       }
-      sim_.apply_watchdog(answer == Answer::Rejected ? WatchdogCause::CommandRejected : WatchdogCause::DeadlineMissed,
-                          since_command_s);
+      integrate([&] {
+        sim_.apply_watchdog(
+            answer == Answer::Rejected ? WatchdogCause::CommandRejected : WatchdogCause::DeadlineMissed, since_command_s);
+      });
     }
   }
 
@@ -268,12 +304,14 @@ class PhysicsNode {
       }
       const double since = std::chrono::duration<double>(Clock::now() - last_command).count();
       const WatchdogStage stage = watchdog_stage(since, cfg_.realtime.level_after_s, cfg_.realtime.motors_off_after_s);
-      if (stage == WatchdogStage::Normal && held) {
-        sim_.apply(*held);
-      } else {
-        sim_.apply_watchdog(stage == WatchdogStage::Normal ? WatchdogCause::AwaitingFirst : WatchdogCause::CommandTimeout,
-                            since);
-      }
+      integrate([&] {
+        if (stage == WatchdogStage::Normal && held) {
+          sim_.apply(*held);
+        } else {
+          sim_.apply_watchdog(
+              stage == WatchdogStage::Normal ? WatchdogCause::AwaitingFirst : WatchdogCause::CommandTimeout, since);
+        }
+      });
       if (Clock::now() > next_tick + period) next_tick = Clock::now();  // overrun: do not try to catch up
     }
   }
@@ -291,7 +329,11 @@ class PhysicsNode {
   dds::WaitSet step_ws_;
   dds::WaitSet pace_ws_;
   PhysicsSim sim_;
+  std::optional<dds::Reader<wire::FeaturesPubSubType>> features_reader_;  // lockstep.await_features only
   wire::State state_msg_;  // reused: no allocation per step
+  wire::Features features_msg_;
+  std::uint32_t late_features_ = 0;
+  double physics_time_s_ = 0.0;
   std::optional<EpisodeRequest> pending_request_;
   std::uint64_t episodes_ = 0;
   std::uint64_t total_steps_ = 0;

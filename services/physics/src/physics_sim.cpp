@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 
@@ -40,6 +41,16 @@ std::optional<std::string> PhysicsSim::check_request(const EpisodeRequest& r) co
   if (r.num_steps > config_.max_steps) {
     return fmt::format("num_steps {} exceeds max_steps {}", r.num_steps, config_.max_steps);
   }
+  if (!r.source_schedule.empty()) {
+    if (r.source_schedule.size() != r.num_steps) {
+      return fmt::format("source_schedule has {} entries; it must be empty or have num_steps = {}",
+                         r.source_schedule.size(), r.num_steps);
+    }
+    const auto none = std::find(r.source_schedule.begin(), r.source_schedule.end(), CommandSource::None);
+    if (none != r.source_schedule.end()) {
+      return fmt::format("source_schedule[{}] is SOURCE_NONE; every step needs a source", none - r.source_schedule.begin());
+    }
+  }
   if (!r.pose.p_W.allFinite() || !std::isfinite(r.pose.yaw_rad)) return "initial pose is not finite";
   if (!world_.bounds.contains(r.pose.p_W)) return "initial position is outside the world bounds";
   const double half_height = config_.vehicle.collision_height_m / 2.0;
@@ -62,6 +73,8 @@ void PhysicsSim::start(const EpisodeRequest& request) {
   step_ = 0;
   tick_ = 0;
   active_ = request.source == CommandSource::None ? latched_ : request.source;
+  schedule_overridden_ = false;
+  consecutive_missed_ = 0;
   applied_source_ = CommandSource::None;
   applied_sp_ = VelocitySetpoint{};
   last_watchdog_ = false;
@@ -115,11 +128,15 @@ void PhysicsSim::apply_due_selections() {
     }
     active_ = it->source;
     latched_ = it->source;
+    schedule_overridden_ = running_;
     it = pending_.erase(it);
   }
 }
 
 const VehicleState& PhysicsSim::begin_step() {
+  if (running_ && !request_.source_schedule.empty() && !schedule_overridden_) {
+    active_ = request_.source_schedule[step_];
+  }
   apply_due_selections();
   state_.active_source = active_;
   return state_;
@@ -146,6 +163,7 @@ CommandVerdict PhysicsSim::check(const VelocityCommand& c, std::string* why, boo
 }
 
 void PhysicsSim::apply(const VelocityCommand& cmd) {
+  consecutive_missed_ = 0;
   integrate(VelocitySetpoint{cmd.v_W, cmd.yaw_rate_radps, false}, cmd.source, false);
 }
 
@@ -155,7 +173,18 @@ void PhysicsSim::apply_watchdog(WatchdogCause cause, double since_command_s) {
                                                                  : config_.realtime.motors_off_after_s;
   VelocitySetpoint sp;
   sp.motors_off = off_after > 0.0 && since_command_s >= off_after;
+  const CommandSource silent = active_;
   integrate(sp, CommandSource::None, true);
+  if (cause != WatchdogCause::DeadlineMissed) {
+    consecutive_missed_ = 0;
+    return;
+  }
+  const std::uint32_t limit = config_.lockstep.source_lost_after_missed_steps;
+  if (++consecutive_missed_ >= limit && limit > 0 && running_) {
+    finish(EpisodeOutcome::SourceLost,
+           fmt::format("no command from {} for {} consecutive steps (up to step {}); the watchdog held the vehicle",
+                       to_string(silent), consecutive_missed_, step_ - 1));
+  }
 }
 
 void PhysicsSim::integrate(const VelocitySetpoint& sp, CommandSource applied_source, bool watchdog) {

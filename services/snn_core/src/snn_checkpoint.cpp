@@ -15,6 +15,7 @@ namespace {
 constexpr std::string_view kModelPrefix = "model.";
 constexpr std::string_view kExpAvgPrefix = "adam.exp_avg.";
 constexpr std::string_view kExpAvgSqPrefix = "adam.exp_avg_sq.";
+constexpr std::string_view kRunStatePrefix = "run.";
 
 [[noreturn]] void fail(std::string_view source, std::string_view what) {
   throw CheckpointError(fmt::format("{}: {}", source, what));
@@ -264,6 +265,13 @@ std::vector<std::uint8_t> encode_training_checkpoint(const SnnTrainingCheckpoint
   meta["adam.step"] = std::to_string(c.optimiser.step);
   meta["train.episodes"] = std::to_string(c.episodes);
   meta["training"] = c.training_config;
+  for (const auto& [key, value] : c.run_state) {
+    if (!key.starts_with(kRunStatePrefix) || key.size() == kRunStatePrefix.size()) {
+      throw std::invalid_argument(fmt::format("encode_training_checkpoint: run-state key '{}' must start with '{}'", key,
+                                              kRunStatePrefix));
+    }
+    meta[key] = value;
+  }
   return serialize_safetensors(std::move(tensors), meta);
 }
 
@@ -286,11 +294,17 @@ SnnTrainingCheckpoint decode_training_checkpoint(std::span<const std::uint8_t> b
   c.optimiser.step = metadata_u64(view, "adam.step", source);
   c.episodes = metadata_u64(view, "train.episodes", source);
   if (const auto it = view.metadata.find("training"); it != view.metadata.end()) c.training_config = it->second;
+  for (const auto& [key, value] : view.metadata) {
+    if (key.starts_with(kRunStatePrefix)) c.run_state[key] = value;
+  }
   return c;
 }
 
-void save_training_checkpoint(const std::filesystem::path& path, const SnnTrainer<float>& trainer) {
-  write_file_atomic(path, encode_training_checkpoint(make_training_checkpoint(trainer)));
+void save_training_checkpoint(const std::filesystem::path& path, const SnnTrainer<float>& trainer,
+                              std::map<std::string, std::string> run_state) {
+  SnnTrainingCheckpoint c = make_training_checkpoint(trainer);
+  c.run_state = std::move(run_state);
+  write_file_atomic(path, encode_training_checkpoint(c));
 }
 
 SnnTrainingCheckpoint load_training_checkpoint(const std::filesystem::path& path) {

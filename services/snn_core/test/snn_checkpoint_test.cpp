@@ -272,13 +272,16 @@ TEST(SnnCheckpoint, TrainingResumesExactly) {
 
   SnnTrainer<float> a(cfg, SnnParams<float>::pytorch_default(cfg.model, 1));
   for (int k = 0; k < 3; ++k) a.train_episode(episodes[k], testing::servo_expert<float>(episodes[k]));
-  const Bytes ckpt = encode_training_checkpoint(make_training_checkpoint(a));
+  SnnTrainingCheckpoint written = make_training_checkpoint(a);
+  written.run_state = {{"run.rng", "1 2 3 4"}, {"run.weights_version", "12"}};
+  const Bytes ckpt = encode_training_checkpoint(written);
   for (int k = 3; k < 5; ++k) a.train_episode(episodes[k], testing::servo_expert<float>(episodes[k]));
 
   SnnTrainer<float> b(cfg, SnnParams<float>::pytorch_default(cfg.model, 99));
   const SnnTrainingCheckpoint c = decode_training_checkpoint(ckpt, "train.safetensors");
   EXPECT_EQ(c.episodes, 3U);
   EXPECT_EQ(c.optimiser.step, 3U);
+  EXPECT_EQ(c.run_state, written.run_state);
   restore_training_checkpoint(b, c);
   for (int k = 3; k < 5; ++k) b.train_episode(episodes[k], testing::servo_expert<float>(episodes[k]));
   EXPECT_TRUE(a.params() == b.params());
@@ -289,6 +292,15 @@ TEST(SnnCheckpoint, TrainingResumesExactly) {
   // The weights part of a training checkpoint is not a weights file (extra tensors), and vice versa.
   EXPECT_THROW((void)decode_weights(ckpt), CheckpointError);
   EXPECT_THROW((void)decode_training_checkpoint(good_weights()), CheckpointError);
+}
+
+TEST(SnnCheckpoint, RunStateKeysOutsideTheRunNamespaceAreRefused) {
+  SnnConfig cfg;
+  cfg.model = testing::small_model();
+  SnnTrainer<float> t(cfg, SnnParams<float>::pytorch_default(cfg.model, 1));
+  SnnTrainingCheckpoint c = make_training_checkpoint(t);
+  c.run_state = {{"train.episodes", "99"}};  // would shadow a built-in key
+  EXPECT_THROW((void)encode_training_checkpoint(c), std::invalid_argument);
 }
 
 TEST(SnnCheckpoint, RestoringAnotherModelsCheckpointLeavesTheTrainerUntouched) {

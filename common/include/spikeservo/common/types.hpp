@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace spikeservo {
 
@@ -66,11 +67,14 @@ struct EpisodeRequest {
   InitialPose pose;
   std::uint32_t num_steps = 0;
   CommandSource source = CommandSource::Expert;  // None = keep the latched selection
+  // Per-step driver (entry k answers State(k)); empty = `source` throughout, else num_steps
+  // entries. A source selection taking effect during the episode overrides it from then on.
+  std::vector<CommandSource> source_schedule;
 };
 
 enum class EpisodeEvent : std::uint8_t { Started = 1, Finished = 2 };
 enum class EpisodeOutcome : std::uint8_t {
-  None = 0, Completed = 1, Crashed = 2, OutOfBounds = 3, Aborted = 4, Rejected = 5
+  None = 0, Completed = 1, Crashed = 2, OutOfBounds = 3, Aborted = 4, Rejected = 5, SourceLost = 6
 };
 std::string_view to_string(EpisodeOutcome outcome);
 
@@ -85,6 +89,7 @@ struct EpisodeStatus {
   std::uint32_t rejected_commands = 0;
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;
+  double physics_time_s = 0.0;  // wall time spent integrating, without the waits
   Eigen::Vector3d final_p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d final_v_W = Eigen::Vector3d::Zero();
 };
@@ -117,6 +122,18 @@ struct SnnTelemetrySample {
   std::uint32_t weights_version = 0;
   std::array<float, 3> v_cmd{};
   double compute_time_s = 0.0;
+};
+
+// A published set of policy weights (idl/spikeservo/msg/SnnWeights.idl). The blob is opaque here;
+// snn_core encodes, checks (format, CRC-32) and decodes it.
+struct SnnWeightsUpdate {
+  static constexpr std::uint8_t kFormatSafetensors = 1;
+  std::uint32_t version = 0;  // > 0, increasing per publisher
+  std::uint8_t format = kFormatSafetensors;
+  std::uint32_t crc32 = 0;    // zlib CRC-32 of blob
+  std::uint32_t episodes_trained = 0;
+  std::string note;
+  std::vector<std::uint8_t> blob;
 };
 
 }  // namespace spikeservo

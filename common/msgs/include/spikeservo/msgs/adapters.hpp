@@ -10,6 +10,7 @@
 #include <spikeservo/msg/EpisodeStatus.h>
 #include <spikeservo/msg/Features.h>
 #include <spikeservo/msg/SnnTelemetry.h>
+#include <spikeservo/msg/SnnWeights.h>
 #include <spikeservo/msg/SourceSelect.h>
 #include <spikeservo/msg/State.h>
 
@@ -43,5 +44,9 @@ FeatureVector from_msg(const spikeservo::msg::Features& m);
 
 spikeservo::msg::SnnTelemetry to_msg(const SnnTelemetrySample& t);
 SnnTelemetrySample from_msg(const spikeservo::msg::SnnTelemetry& m);
+
+spikeservo::msg::SnnWeights to_msg(const SnnWeightsUpdate& w);
+// The blob is copied as it is; its format and checksum are checked by the consumer (snn_core).
+SnnWeightsUpdate from_msg(const spikeservo::msg::SnnWeights& m);
 
 }  // namespace spikeservo::msgs

@@ -23,12 +23,21 @@ struct LockstepConfig {
   // Upper bound on control steps per wall-clock second (0 = as fast as the sources answer), e.g.
   // to watch a lockstep run at a viewable speed. Results do not depend on it.
   double max_steps_per_s = 0.0;
+  // Deadlines missed in a row after which the episode ends as SOURCE_LOST (0 = never): a dead
+  // source must not turn a 600-step episode into 600 deadlines of wall time. 25 steps = 1 s of
+  // simulated hover on the watchdog.
+  std::uint32_t source_lost_after_missed_steps = 25;
+  // Also wait for the camera's Features(k) before integrating step k, so the camera never falls
+  // behind physics (its frames then match the steps the expert flies; see docs/architecture.md).
+  bool await_features = false;
 
   template <class V>
   void visit(V& v) {
     v("command_deadline_s", command_deadline_s);
     v("motors_off_after_s", motors_off_after_s);
     v("max_steps_per_s", max_steps_per_s);
+    v("source_lost_after_missed_steps", source_lost_after_missed_steps);
+    v("await_features", await_features);
   }
   void validate(const config::Checker& at) const;
 };

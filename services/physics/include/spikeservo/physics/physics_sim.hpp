@@ -70,7 +70,8 @@ class PhysicsSim {
   void apply(const VelocityCommand& cmd);
   // Integrates one control period without a valid command: zero velocity and level, or motors
   // off once `since_command_s` exceeds the configured motors-off time. DeadlineMissed and
-  // CommandTimeout count as missed deadlines.
+  // CommandTimeout count as missed deadlines; lockstep.source_lost_after_missed_steps
+  // DeadlineMissed in a row end the episode as SourceLost.
   void apply_watchdog(WatchdogCause cause, double since_command_s = 0.0);
   // Counts a command from the active source that check() found Invalid.
   void note_rejected_command() { ++rejected_commands_; }
@@ -108,6 +109,8 @@ class PhysicsSim {
   CommandSource active_ = CommandSource::Expert;
   CommandSource latched_ = CommandSource::Expert;
   std::vector<SourceSelect> pending_;
+  bool schedule_overridden_ = false;     // a selection took effect this episode: the schedule no longer applies
+  std::uint32_t consecutive_missed_ = 0;  // lockstep deadlines missed in a row
   std::uint32_t late_selections_ = 0;
 
   // What drove the last interval, reported in the next State.

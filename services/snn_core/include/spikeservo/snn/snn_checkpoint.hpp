@@ -62,12 +62,16 @@ struct SnnTrainingCheckpoint {
   AdamState<float> optimiser;
   std::uint64_t episodes = 0;
   std::string training_config;  // the training section it was written with, as YAML (a record)
+  // The trainer's driver's own resumable state (the learner's RNG, weights version, ...). Keys
+  // must start with "run."; they are stored in __metadata__ and read back verbatim.
+  std::map<std::string, std::string> run_state;
 };
 
 SnnTrainingCheckpoint make_training_checkpoint(const SnnTrainer<float>& trainer);
 std::vector<std::uint8_t> encode_training_checkpoint(const SnnTrainingCheckpoint& ckpt);
 SnnTrainingCheckpoint decode_training_checkpoint(std::span<const std::uint8_t> bytes, std::string_view source = "<buffer>");
-void save_training_checkpoint(const std::filesystem::path& path, const SnnTrainer<float>& trainer);
+void save_training_checkpoint(const std::filesystem::path& path, const SnnTrainer<float>& trainer,
+                              std::map<std::string, std::string> run_state = {});
 SnnTrainingCheckpoint load_training_checkpoint(const std::filesystem::path& path);
 // Resumes `trainer` from `ckpt`; throws CheckpointError (trainer untouched) if the model differs.
 void restore_training_checkpoint(SnnTrainer<float>& trainer, const SnnTrainingCheckpoint& ckpt);

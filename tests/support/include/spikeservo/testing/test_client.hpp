@@ -15,6 +15,8 @@
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
 #include <spikeservo/msg/FeaturesPubSubTypes.h>
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
+#include <spikeservo/msg/SnnTelemetryPubSubTypes.h>
+#include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
@@ -24,6 +26,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace spikeservo::testing {
 
@@ -41,9 +44,25 @@ class TestClient {
         requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         selects_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched),
         features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
-        state_writer_(participant_, std::string(dds::topics::kState), dds::qos::kStream) {
+        state_writer_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
+        telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
+        weights_writer_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched) {
     ws_.attach(states_.data_condition());
     features_ws_.attach(features_.data_condition());
+  }
+
+  // Every SnnTelemetry sample received so far (non-blocking).
+  std::vector<SnnTelemetrySample> take_telemetry() {
+    std::vector<SnnTelemetrySample> out;
+    wire::SnnTelemetry m;
+    while (telemetry_.take(m)) out.push_back(msgs::from_msg(m));
+    return out;
+  }
+  // Publishes weights as the learner would (hostile-input tests send corrupt ones).
+  bool publish_weights(const SnnWeightsUpdate& w, int readers = 1) {
+    if (!weights_writer_.wait_for_matched(readers, 10000ms)) return false;
+    weights_writer_.write(msgs::to_msg(w));
+    return weights_writer_.wait_for_acknowledgments(5000ms);
   }
 
   // Waits until `node` reports that its endpoint on `topic` matched at least `n` peers, so
@@ -136,6 +155,8 @@ class TestClient {
   dds::Writer<wire::SourceSelectPubSubType> selects_;
   dds::Reader<wire::FeaturesPubSubType> features_;
   dds::Writer<wire::StatePubSubType> state_writer_;
+  dds::Reader<wire::SnnTelemetryPubSubType> telemetry_;
+  dds::Writer<wire::SnnWeightsPubSubType> weights_writer_;
   dds::WaitSet ws_;
   dds::WaitSet features_ws_;
   wire::State state_msg_;

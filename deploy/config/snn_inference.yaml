@@ -1,0 +1,27 @@
+# SNN inference service (services/snn_inference): the rate-decoded LIF policy answering every
+# Features sample with a Command (source SNN) and an SnnTelemetry sample.
+#
+# Weights: the file below at start (`--weights FILE` overrides it), then any SnnWeights message
+# (latched topic, from the learner or `spikeservo weights publish`). A message is checked when it
+# arrives (version, format, CRC-32, tensors, model) and a bad one is rejected and logged; a good
+# one is swapped in at the next episode boundary, where the LIF state is also reset.
+
+# Safetensors weights file (relative to the working directory); empty = answer nothing until
+# SnnWeights arrive (physics's watchdog then holds the vehicle).
+weights_file: ""
+
+# The model this service runs (docs/snn.md). Weights whose model.* metadata or tensor shapes
+# differ are rejected; a file without metadata (e.g. saved by torch) is read with this one.
+model:
+  proj_hidden: 64             # fc1 outputs = LayerNorm width
+  neurons: 128                # LIF layer width (paper 2.2)
+  layer_norm_eps: 1e-5
+  internal_steps: 8           # T, LIF steps per control step (paper 2.2)
+  dt_s: 0.001
+  tau_mem_inv_per_s: 10.0     # paper 2.2
+  tau_syn_inv_per_s: 5.0      # paper 2.2
+  v_th: 0.3                   # paper 2.2
+  v_leak: 0.0
+  v_reset: 0.0
+  surrogate_alpha: 100.0
+  v_max_mps: [0.35, 0.35, 0.25]   # readout bound (paper 2.1, eq. 7)

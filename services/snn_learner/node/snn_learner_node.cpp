@@ -1,0 +1,251 @@
+#include "snn_learner_node.hpp"
+
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_runtime.hpp"
+#include "spikeservo/dds/node_status_reporter.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/snn_learner/progress_line.hpp"
+#include "spikeservo/snn_learner/snn_learner.hpp"
+
+#include <spdlog/spdlog.h>
+#include <spikeservo/msg/CommandPubSubTypes.h>
+#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
+#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/FeaturesPubSubTypes.h>
+#include <spikeservo/msg/SnnWeightsPubSubTypes.h>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <functional>
+
+namespace spikeservo::learner {
+namespace {
+
+namespace wire = spikeservo::msg;
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+std::chrono::milliseconds ms(double seconds) { return std::chrono::milliseconds(static_cast<long long>(seconds * 1e3)); }
+
+class LearnerNode {
+ public:
+  LearnerNode(dds::NodeRuntime& rt, SnnLearner& learner)
+      : shutdown_(*rt.shutdown),
+        learner_(learner),
+        participant_(rt.participant),
+        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
+        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
+        status_reader_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
+        request_writer_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
+        weights_writer_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
+        reporter_(participant_, "snn_learner"),
+        recorder_(learner.config().curriculum.end_steps),
+        tty_(isatty(STDOUT_FILENO) == 1) {
+    for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
+             &features_reader_, &command_reader_, &status_reader_, &request_writer_, &weights_writer_}) {
+      reporter_.track(*e);
+    }
+    ws_.attach(features_reader_.data_condition())
+        .attach(command_reader_.data_condition())
+        .attach(status_reader_.data_condition())
+        .attach(shutdown_.guard());
+    // Ids unique to this process, so a restarted learner never reuses an id physics has seen.
+    id_base_ = 1 + static_cast<std::uint32_t>(
+                       (static_cast<std::uint64_t>(Clock::now().time_since_epoch().count()) ^ (static_cast<std::uint64_t>(getpid()) << 20)) %
+                       0x40000000ULL);
+  }
+
+  int run() {
+    reporter_.set_state(dds::NodeState::Starting);
+    reporter_.publish_now();
+    if (!connect()) return shutdown_.requested() ? 0 : 1;
+    publish_weights(learner_.announce());
+    const auto& cfg = learner_.config();
+    const std::uint32_t first = learner_.episodes_handled();
+    double steps_left = 0;
+    for (std::uint32_t i = first; i < cfg.episodes; ++i) steps_left += curriculum_steps(cfg.curriculum, i, cfg.episodes);
+    Progress progress{first, cfg.episodes, 0, steps_left, 0};
+    const auto t0 = Clock::now();
+    reporter_.set_state(dds::NodeState::Running);
+
+    while (!learner_.done() && !shutdown_.requested()) {
+      const EpisodePlan& plan = learner_.plan();
+      const std::uint32_t steps = plan.num_steps;
+      const std::uint32_t id = id_base_ + attempts_++;
+      const std::optional<EpisodeStatus> status = fly(plan, id);
+      if (shutdown_.requested()) break;
+      const Verdict v = learner_.finish_attempt(status, recorder_, id);
+      if (v == Verdict::Retry) continue;
+      if (learner_.publish_due()) publish_weights(learner_.publish());
+      if (learner_.checkpoint_due()) learner_.checkpoint();
+      progress.done = learner_.episodes_handled();
+      progress.steps_done += steps;
+      progress.steps_left -= steps;
+      progress.elapsed_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      show(progress);
+    }
+    if (tty_) std::fputc('\n', stdout);
+    std::fflush(stdout);
+    reporter_.set_state(dds::NodeState::Stopping);
+    reporter_.publish_now();
+    if (!learner_.done()) {
+      spdlog::info("stopped at episode {} of {}; the last checkpoint is in {} (continue with --resume)",
+                   learner_.episodes_handled(), cfg.episodes, learner_.checkpoint_dir().string());
+      return 0;
+    }
+    spdlog::info("trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}", learner_.trainer().episodes(),
+                 learner_.dropped_attempts(), progress.elapsed_s, (learner_.checkpoint_dir() / "latest.safetensors").string());
+    return 0;
+  }
+
+ private:
+  // Physics takes the requests, the camera and the expert supply the samples.
+  bool connect() {
+    const auto timeout = ms(learner_.config().connect_timeout_s);
+    const auto deadline = Clock::now() + timeout;
+    struct Need {
+      const char* what;
+      std::function<bool()> ok;
+    };
+    const Need needs[] = {{"physics (EpisodeRequest reader)", [&] { return request_writer_.matched_count() > 0; }},
+                          {"physics (EpisodeStatus writer)", [&] { return status_reader_.matched_count() > 0; }},
+                          {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }},
+                          {"a command source (Command writer)", [&] { return command_reader_.matched_count() > 0; }}};
+    for (const Need& n : needs) {
+      while (!n.ok()) {
+        if (shutdown_.requested()) return false;
+        if (Clock::now() >= deadline) {
+          spdlog::error("no {} on DDS domain {} within {:.0f} s: start physics, camera and expert first (deploy/up.sh)",
+                        n.what, participant_.domain_id(), learner_.config().connect_timeout_s);
+          return false;
+        }
+        reporter_.publish_if_due();
+        ws_.wait(50ms);
+        drain();
+      }
+    }
+    return true;
+  }
+
+  // Requests one attempt and collects its samples until physics reports the end and every step
+  // is in (or the grace period runs out). nullopt: no FINISHED arrived.
+  std::optional<EpisodeStatus> fly(const EpisodePlan& plan, std::uint32_t id) {
+    drain();  // leftovers of an earlier attempt must not count for this one
+    recorder_.begin(id, plan.num_steps);
+    current_id_ = id;
+    finished_.reset();
+    if (!request_writer_.write(msgs::to_msg(plan.request(id))) || !request_writer_.wait_for_acknowledgments(5s)) {
+      spdlog::warn("episode {}: physics did not acknowledge the request", id);
+    }
+    reporter_.set_progress(id, 0);
+    const double timeout_s = learner_.config().episode_timeout_s > 0 ? learner_.config().episode_timeout_s
+                                                                     : 10.0 + 0.5 * plan.num_steps;
+    const auto deadline = Clock::now() + ms(timeout_s);
+    while (!finished_ && !shutdown_.requested() && Clock::now() < deadline) {
+      ws_.wait_until(std::min(deadline, Clock::now() + dds::NodeStatusReporter::kPeriod));
+      drain();
+      reporter_.publish_if_due();
+    }
+    if (!finished_) return std::nullopt;
+    const auto grace = Clock::now() + ms(learner_.config().sample_grace_s);
+    while (!recorder_.complete(finished_->steps_completed) && !shutdown_.requested() && Clock::now() < grace) {
+      ws_.wait_until(grace);
+      drain();
+    }
+    return finished_;
+  }
+
+  void drain() {
+    while (features_reader_.take(features_msg_)) recorder_.add_features(msgs::from_msg(features_msg_));
+    while (command_reader_.take(command_msg_)) {
+      if (const auto c = msgs::from_msg(command_msg_)) recorder_.add_command(*c);
+    }
+    wire::EpisodeStatus m;
+    while (status_reader_.take(m)) {
+      const auto s = msgs::from_msg(m);
+      if (s && s->episode_id == current_id_ && s->event == EpisodeEvent::Finished) finished_ = s;
+    }
+  }
+
+  // Latched, and acknowledged before the next request: snn_inference has it before that episode.
+  void publish_weights(const SnnWeightsUpdate& w) {
+    if (!weights_writer_.write(msgs::to_msg(w)) || !weights_writer_.wait_for_acknowledgments(10s)) {
+      spdlog::warn("SnnWeights version {} was not acknowledged by every reader", w.version);
+    }
+    spdlog::info("published SnnWeights version {} ({} bytes, {} episodes trained)", w.version, w.blob.size(),
+                 w.episodes_trained);
+  }
+
+  void show(const Progress& p) {
+    const EpisodeRecord& r = learner_.last_record();
+    const std::string extra =
+        r.trained ? fmt::format("loss {:.4f}  rate {:.3f}  err {:.2f} m", r.loss.total, r.loss.rbar, r.final_error_m)
+                  : std::string("episode skipped");
+    reporter_.set_progress(r.episode_id, r.steps_completed);
+    const std::string eta = p.steps_done > 0 ? format_duration(p.elapsed_s * p.steps_left / p.steps_done) : "?";
+    reporter_.set_detail(fmt::format("episode {}/{} ETA {} {}", p.done, p.total, eta, extra));
+    reporter_.publish_if_due();
+    const auto now = Clock::now();
+    if (tty_) {
+      if (now - last_shown_ < 250ms && p.done < p.total) return;
+      std::fprintf(stdout, "\r%s\033[K", format_progress(p, extra).c_str());
+    } else {
+      const std::uint32_t every = std::max<std::uint32_t>(1, p.total / 20);
+      if (p.done % every != 0 && p.done < p.total) return;
+      std::fprintf(stdout, "%s\n", format_progress(p, extra).c_str());
+    }
+    std::fflush(stdout);
+    last_shown_ = now;
+  }
+
+  dds::ShutdownSignal& shutdown_;
+  SnnLearner& learner_;
+  dds::Participant participant_;
+  dds::Reader<wire::FeaturesPubSubType> features_reader_;
+  dds::Reader<wire::CommandPubSubType> command_reader_;
+  dds::Reader<wire::EpisodeStatusPubSubType> status_reader_;
+  dds::Writer<wire::EpisodeRequestPubSubType> request_writer_;
+  dds::Writer<wire::SnnWeightsPubSubType> weights_writer_;
+  dds::NodeStatusReporter reporter_;
+  dds::WaitSet ws_;
+  EpisodeRecorder recorder_;
+  wire::Features features_msg_;
+  wire::Command command_msg_;
+  std::optional<EpisodeStatus> finished_;
+  std::uint32_t current_id_ = 0;
+  std::uint32_t id_base_ = 1;
+  std::uint32_t attempts_ = 0;
+  bool tty_ = false;
+  Clock::time_point last_shown_{};
+};
+
+}  // namespace
+
+int run_learner_node(const ServiceOptions& base, const LearnerRunOptions& run) {
+  ServiceOptions options = base;
+  if (run.episodes) options.overrides.push_back(fmt::format("episodes={}", *run.episodes));
+  if (run.dagger_beta) options.overrides.push_back(fmt::format("dagger.beta={}", *run.dagger_beta));
+  if (!run.run_dir.empty()) options.overrides.push_back("run_dir=" + run.run_dir);
+  const auto world = options.load_world();
+  const auto cfg = options.load_config<LearnerConfig>();
+  if (options.print_config_if_requested(cfg)) return 0;
+  dds::NodeRuntime rt = dds::make_node_runtime(options);  // logging first: resume() reports what it found
+  SnnLearner learner(cfg, world.task);
+  if (run.resume) {
+    learner.resume();
+  } else {
+    learner.start_fresh();
+  }
+  spdlog::info("training {} episodes (curriculum {} -> {} steps, DAgger beta {} per {}), seed {}, run dir {}",
+               cfg.episodes, cfg.curriculum.start_steps, cfg.curriculum.end_steps, cfg.dagger.beta,
+               to_string(cfg.dagger.mode), cfg.seed, learner.run_dir().string());
+  LearnerNode node(rt, learner);
+  return node.run();
+}
+
+}  // namespace spikeservo::learner

@@ -1,0 +1,353 @@
+#include "spikeservo/snn/snn_checkpoint.hpp"
+#include "spikeservo/snn/snn_weights_packet.hpp"
+#include "spikeservo/snn_learner/episode_planner.hpp"
+#include "spikeservo/snn_learner/episode_recorder.hpp"
+#include "spikeservo/snn_learner/progress_line.hpp"
+#include "spikeservo/snn_learner/snn_learner.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace spikeservo::learner {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(Curriculum, RampsLinearlyFromStartToEndSteps) {
+  CurriculumConfig c;
+  EXPECT_EQ(curriculum_steps(c, 0, 1000), 100U);
+  EXPECT_EQ(curriculum_steps(c, 999, 1000), 600U);
+  EXPECT_EQ(curriculum_steps(c, 333, 1000), 100U + static_cast<std::uint32_t>(std::lround(333.0 * 500 / 999)));
+  for (std::uint32_t i = 1; i < 1000; ++i) EXPECT_GE(curriculum_steps(c, i, 1000), curriculum_steps(c, i - 1, 1000));
+  c.ramp_episodes = 11;
+  EXPECT_EQ(curriculum_steps(c, 5, 1000), 350U);
+  EXPECT_EQ(curriculum_steps(c, 10, 1000), 600U);
+  EXPECT_EQ(curriculum_steps(c, 500, 1000), 600U) << "after the ramp: end_steps";
+  EXPECT_EQ(curriculum_steps(CurriculumConfig{}, 0, 1), 100U);
+}
+
+LearnerConfig small_config(const std::filesystem::path& dir, std::uint32_t episodes = 6) {
+  LearnerConfig c;
+  c.episodes = episodes;
+  c.seed = 11;
+  c.curriculum.start_steps = 30;
+  c.curriculum.end_steps = 60;
+  c.snn.model.proj_hidden = 5;
+  c.snn.model.neurons = 7;
+  c.snn.training.optimiser.lr = 1e-2;
+  c.run_dir = dir.string();
+  return c;
+}
+
+TEST(EpisodePlanner, PlansAreSeededInsideThePoseBoxAndResumable) {
+  const TaskConfig task;
+  const LearnerConfig cfg = small_config("/nonexistent", 50);
+  EpisodePlanner a(cfg, task), b(cfg, task);
+  std::vector<EpisodePlan> plans;
+  for (int i = 0; i < 50; ++i) plans.push_back(a.next());
+  for (const auto& p : plans) {
+    EXPECT_EQ(p.index, &p - plans.data());
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_GE(p.pose.p_W[j], task.initial_min_W[j]);
+      EXPECT_LE(p.pose.p_W[j], task.initial_max_W[j]);
+    }
+    EXPECT_EQ(p.source, CommandSource::Expert) << "beta 0: the expert flies";
+    EXPECT_TRUE(p.schedule.empty());
+  }
+  EXPECT_EQ(b.next().seed, plans[0].seed);
+  EXPECT_NE(plans[0].seed, plans[1].seed);
+  // Restored after episode 19, a planner continues exactly.
+  EpisodePlanner c(cfg, task);
+  for (int i = 0; i < 20; ++i) c.next();
+  EpisodePlanner d(cfg, task);
+  d.restore(c.next_index(), c.rng_state());
+  for (int i = 20; i < 50; ++i) {
+    const auto p = d.next();
+    EXPECT_EQ(p.index, plans[i].index);
+    EXPECT_EQ(p.seed, plans[i].seed);
+    EXPECT_EQ(p.pose.p_W, plans[i].pose.p_W);
+  }
+}
+
+TEST(EpisodePlanner, DaggerHandsEpisodesOrStepsToTheSnnWithProbabilityBetaWithoutChangingThePoses) {
+  const TaskConfig task;
+  LearnerConfig cfg = small_config("/nonexistent", 400);
+  EpisodePlanner expert_only(cfg, task);
+  cfg.dagger.beta = 0.3;
+  cfg.dagger.start_episode = 100;
+  EpisodePlanner per_episode(cfg, task);
+  int snn = 0;
+  for (std::uint32_t i = 0; i < 400; ++i) {
+    const auto e = expert_only.next();
+    const auto p = per_episode.next();
+    EXPECT_EQ(p.seed, e.seed) << "beta changes who flies, never the poses";
+    if (i < 100) {
+      EXPECT_EQ(p.source, CommandSource::Expert) << "DAgger starts at start_episode";
+    }
+    if (p.source == CommandSource::Snn) {
+      ++snn;
+      EXPECT_EQ(p.snn_steps, p.num_steps);
+    }
+  }
+  EXPECT_NEAR(snn / 300.0, 0.3, 0.08);
+
+  cfg.dagger.mode = DaggerMode::Step;
+  cfg.dagger.start_episode = 0;
+  EpisodePlanner per_step(cfg, task);
+  std::uint64_t steps = 0, snn_steps = 0;
+  for (int i = 0; i < 20; ++i) {
+    const auto p = per_step.next();
+    ASSERT_EQ(p.schedule.size(), p.num_steps);
+    EXPECT_EQ(p.source, CommandSource::Expert);
+    const auto n = std::count(p.schedule.begin(), p.schedule.end(), CommandSource::Snn);
+    EXPECT_EQ(static_cast<std::uint32_t>(n), p.snn_steps);
+    steps += p.num_steps;
+    snn_steps += p.snn_steps;
+    const auto r = p.request(77);
+    EXPECT_EQ(r.source_schedule, p.schedule);
+    EXPECT_EQ(r.episode_id, 77U);
+  }
+  EXPECT_NEAR(static_cast<double>(snn_steps) / steps, 0.3, 0.05);
+}
+
+VelocityCommand expert_cmd(std::uint32_t id, std::uint32_t k, double v = 0.1) {
+  return VelocityCommand{id, k, CommandSource::Expert, Eigen::Vector3d(v, -v, 0.5 * v), 0.0};
+}
+FeatureVector features(std::uint32_t id, std::uint32_t k, bool visible = true) {
+  FeatureVector f;
+  f.episode_id = id;
+  f.step = k;
+  f.o = {1.0F, 0.1F * static_cast<float>(k % 5), -0.2F, 0.05F, 0.0F, 0.0F};
+  f.visible = visible;
+  f.compute_time_s = 1e-3;
+  return f;
+}
+
+TEST(EpisodeRecorder, DetectsEveryMissingSampleAndIgnoresForeignOnes) {
+  EpisodeRecorder r(8);
+  r.begin(5, 10);  // more than the initial capacity: grows once
+  for (std::uint32_t k = 0; k < 10; ++k) {
+    if (k != 3) {
+      EXPECT_TRUE(r.add_features(features(5, k, k % 2 == 0)));
+    }
+    if (k != 3 && k != 7) {
+      EXPECT_TRUE(r.add_command(expert_cmd(5, k)));
+    }
+  }
+  EXPECT_FALSE(r.add_features(features(4, 3))) << "another episode";
+  EXPECT_FALSE(r.add_features(features(5, 10))) << "beyond num_steps";
+  EXPECT_FALSE(r.add_features(features(5, 2))) << "duplicate";
+  VelocityCommand snn = expert_cmd(5, 3);
+  snn.source = CommandSource::Snn;
+  EXPECT_FALSE(r.add_command(snn)) << "only the expert labels";
+  EXPECT_EQ(r.ignored(), 4U);
+  EXPECT_EQ(*r.missing(10), "missing Features for 1 step (first: 3), and expert Commands for 2 steps (first: 3)");
+  EXPECT_TRUE(r.complete(3)) << "a crash at step 3 needs only steps 0..2";
+  EXPECT_THAT(*r.missing(11), HasSubstr("physics reports 11 steps"));
+  r.add_features(features(5, 3));
+  r.add_command(expert_cmd(5, 3));
+  r.add_command(expert_cmd(5, 7));
+  EXPECT_TRUE(r.complete(10));
+  EXPECT_FLOAT_EQ(r.targets(10)(0, 4), 0.1F);
+  EXPECT_FLOAT_EQ(r.observations(10)(1, 4), 0.4F);
+  EXPECT_NEAR(r.marker_lost_fraction(10), 0.4, 1e-12);  // odd steps lost, step 3 re-added as visible
+  EXPECT_NEAR(r.camera_time_s(10), 10e-3, 1e-12);
+  r.begin(6, 4);
+  EXPECT_FALSE(r.complete(4)) << "begin() forgets the previous episode";
+}
+
+class SnnLearnerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char tmpl[] = "/tmp/snn-learner-test-XXXXXX";
+    dir_ = mkdtemp(tmpl);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  // A deterministic stand-in for a flown episode: the same plan always gives the same samples.
+  static EpisodeStatus fly(const EpisodePlan& p, EpisodeRecorder& r, std::uint32_t id, bool drop_one = false) {
+    r.begin(id, p.num_steps);
+    Rng rng(p.seed);
+    for (std::uint32_t k = 0; k < p.num_steps; ++k) {
+      FeatureVector f = features(id, k);
+      for (auto& o : f.o) o = static_cast<float>(rng.uniform(-1, 1));
+      if (!(drop_one && k == p.num_steps / 2)) r.add_features(f);
+      r.add_command(expert_cmd(id, k, 0.2 * f.o[1]));
+    }
+    EpisodeStatus s;
+    s.episode_id = id;
+    s.event = EpisodeEvent::Finished;
+    s.outcome = EpisodeOutcome::Completed;
+    s.steps_completed = p.num_steps;
+    s.final_p_W = {1.9, 0.1, 0.8};
+    return s;
+  }
+  // Runs the learner to the end (or `stop_after` handled episodes), checkpointing as configured.
+  static void run(SnnLearner& l, EpisodeRecorder& r, std::uint32_t stop_after = 1000) {
+    std::uint32_t id = 1;
+    while (!l.done() && l.episodes_handled() < stop_after) {
+      const auto st = fly(l.plan(), r, id);
+      l.finish_attempt(st, r, id++);
+      if (l.publish_due()) (void)l.publish();
+      if (l.checkpoint_due()) l.checkpoint();
+    }
+  }
+  static std::vector<std::string> lines(const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::vector<std::string> out;
+    for (std::string l; std::getline(in, l);) out.push_back(l);
+    return out;
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(SnnLearnerTest, TrainsEveryCompleteEpisodeAndLogsItsMetrics) {
+  SnnLearner l(small_config(dir_), TaskConfig{});
+  l.start_fresh();
+  EpisodeRecorder r;
+  run(l, r);
+  EXPECT_TRUE(l.done());
+  EXPECT_EQ(l.trainer().episodes(), 6U);
+  EXPECT_EQ(l.weights_version(), 6U);
+  const auto log = lines(l.log_path());
+  ASSERT_EQ(log.size(), 6U);
+  const auto j = nlohmann::json::parse(log[2]);
+  EXPECT_EQ(j["index"], 2);
+  EXPECT_TRUE(j["trained"].get<bool>());
+  EXPECT_GT(j["loss"]["total"].get<double>(), 0.0);
+  EXPECT_NEAR(j["final_error_m"].get<double>(), std::hypot(0.1, 0.1), 1e-9);
+  EXPECT_EQ(j["num_steps"], curriculum_steps(l.config().curriculum, 2, 6));
+  EXPECT_TRUE(j.contains("mean_rate"));
+  EXPECT_TRUE(std::filesystem::exists(l.checkpoint_dir() / "latest.safetensors"));
+  EXPECT_TRUE(std::filesystem::exists(l.checkpoint_dir() / "training_state.safetensors"));
+  // The published packet decodes to exactly the trained weights.
+  const auto w = snn::load_weights(l.checkpoint_dir() / "latest.safetensors");
+  EXPECT_TRUE(w.params == l.trainer().params());
+}
+
+TEST_F(SnnLearnerTest, AnEpisodeWithAMissingSampleIsRetriedThenSkippedNeverTrained) {
+  LearnerConfig cfg = small_config(dir_, 2);
+  cfg.max_attempts = 2;
+  SnnLearner l(cfg, TaskConfig{});
+  l.start_fresh();
+  EpisodeRecorder r;
+  const auto before = l.trainer().params();
+  EXPECT_EQ(l.finish_attempt(fly(l.plan(), r, 1, true), r, 1), Verdict::Retry);
+  EXPECT_EQ(l.plan().index, 0U) << "the same plan runs again";
+  EXPECT_EQ(l.attempt(), 2U);
+  EXPECT_EQ(l.finish_attempt(fly(l.plan(), r, 2, true), r, 2), Verdict::Skip);
+  EXPECT_TRUE(l.trainer().params() == before) << "nothing was trained";
+  EXPECT_EQ(l.dropped_attempts(), 2U);
+  EXPECT_EQ(l.plan().index, 1U);
+  // No status at all, then an aborted attempt: both re-run.
+  EXPECT_EQ(l.finish_attempt(std::nullopt, r, 3), Verdict::Retry);
+  EpisodeStatus aborted = fly(l.plan(), r, 4);
+  aborted.outcome = EpisodeOutcome::SourceLost;
+  aborted.reason = "no command from snn for 25 consecutive steps";
+  EXPECT_EQ(l.finish_attempt(aborted, r, 4), Verdict::Skip);
+  l.checkpoint();
+  const auto log = lines(l.log_path());
+  ASSERT_EQ(log.size(), 4U);
+  EXPECT_THAT(log[0], HasSubstr("\"dropped\":\"missing Features for 1 step (first: 15)\""));
+  EXPECT_THAT(log[1], HasSubstr("skipped after 2 attempts"));
+  EXPECT_THAT(log[2], HasSubstr("\"outcome\":\"lost\""));
+  EXPECT_THAT(log[3], HasSubstr("source_lost: no command from snn"));
+}
+
+TEST_F(SnnLearnerTest, ARejectedRequestStopsTheRunWithPhysicsReason) {
+  SnnLearner l(small_config(dir_), TaskConfig{});
+  l.start_fresh();
+  EpisodeRecorder r;
+  EpisodeStatus s = fly(l.plan(), r, 1);
+  s.outcome = EpisodeOutcome::Rejected;
+  s.reason = "num_steps 600 exceeds max_steps 500";
+  try {
+    l.finish_attempt(s, r, 1);
+    FAIL() << "expected a throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("physics rejected episode 1 (index 0): num_steps 600 exceeds max_steps 500"));
+  }
+}
+
+TEST_F(SnnLearnerTest, AResumedRunEndsWithWeightsIdenticalToAnUninterruptedOne) {
+  const auto full_dir = dir_ / "full", cut_dir = dir_ / "cut";
+  EpisodeRecorder r;
+  SnnLearner full(small_config(full_dir), TaskConfig{});
+  full.start_fresh();
+  run(full, r);
+
+  {
+    SnnLearner first(small_config(cut_dir), TaskConfig{});
+    first.start_fresh();
+    run(first, r, 3);
+    // Killed mid-episode 4: its log line was written but it never reached a checkpoint.
+    const auto st = fly(first.plan(), r, 99);
+    first.finish_attempt(st, r, 99);
+  }
+  SnnLearner fresh_again(small_config(cut_dir), TaskConfig{});
+  EXPECT_THROW(fresh_again.start_fresh(), std::runtime_error) << "an existing run is never overwritten";
+
+  SnnLearner resumed(small_config(cut_dir), TaskConfig{});
+  resumed.resume();
+  EXPECT_EQ(resumed.episodes_handled(), 3U);
+  EXPECT_EQ(resumed.trainer().episodes(), 3U);
+  EXPECT_EQ(resumed.announce().version, 3U) << "re-announces the last published weights";
+  run(resumed, r);
+  EXPECT_TRUE(resumed.trainer().params() == full.trainer().params());
+  EXPECT_TRUE(resumed.trainer().optimiser_state().exp_avg == full.trainer().optimiser_state().exp_avg);
+  EXPECT_EQ(resumed.weights_version(), full.weights_version());
+  const auto a = lines(full.log_path()), b = lines(resumed.log_path());
+  ASSERT_EQ(a.size(), b.size()) << "the interrupted episode's line was cut";
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    auto ja = nlohmann::json::parse(a[i]), jb = nlohmann::json::parse(b[i]);
+    EXPECT_EQ(ja["loss"], jb["loss"]) << i;
+  }
+}
+
+TEST_F(SnnLearnerTest, ResumeRefusesAMissingCheckpointOrAnotherPlan) {
+  SnnLearner none(small_config(dir_), TaskConfig{});
+  try {
+    none.resume();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("no checkpoint at"));
+  }
+  SnnLearner l(small_config(dir_), TaskConfig{});
+  l.start_fresh();
+  EpisodeRecorder r;
+  run(l, r, 2);
+  LearnerConfig other = small_config(dir_);
+  other.seed = 12;
+  SnnLearner o(other, TaskConfig{});
+  try {
+    o.resume();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("another plan"));
+    EXPECT_THAT(e.what(), HasSubstr("seed 12"));
+  }
+  LearnerConfig bigger = small_config(dir_);
+  bigger.snn.model.neurons = 9;
+  SnnLearner b(bigger, TaskConfig{});
+  EXPECT_THROW(b.resume(), snn::CheckpointError);
+}
+
+TEST(ProgressLine, ShowsCountsAndAStepWeightedEta) {
+  Progress p{250, 1000, 1000.0, 3000.0, 60.0};
+  const std::string line = format_progress(p, "loss 0.1");
+  EXPECT_THAT(line, HasSubstr("[#####...............]"));
+  EXPECT_THAT(line, HasSubstr("250/1000"));
+  EXPECT_THAT(line, HasSubstr("25%"));
+  EXPECT_THAT(line, HasSubstr("1m00s elapsed"));
+  EXPECT_THAT(line, HasSubstr("ETA 3m00s")) << "3000 steps left at 1000 steps per minute";
+  EXPECT_THAT(line, HasSubstr("loss 0.1"));
+  EXPECT_LE(format_progress(p, std::string(300, 'x')).size(), 100U);
+  EXPECT_EQ(format_duration(3725), "1h02m");
+  EXPECT_THAT(format_progress(Progress{0, 10, 0, 10, 0}, ""), HasSubstr("ETA ?"));
+}
+
+}  // namespace
+}  // namespace spikeservo::learner

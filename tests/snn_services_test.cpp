@@ -1,0 +1,293 @@
+// Multi-process tests of the SNN services (issue 5): training over DDS with the camera in the
+// loop, the runtime swap, resume after SIGKILL, corrupt weights, and a dead snn_inference.
+// Real binaries started by deploy/up.sh, each test on a DDS domain of its own.
+
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/snn/snn_checkpoint.hpp"
+#include "spikeservo/snn/snn_weights_packet.hpp"
+#include "spikeservo/testing/service_set.hpp"
+#include "spikeservo/testing/test_client.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <signal.h>
+
+#include <fstream>
+#include <future>
+#include <thread>
+
+namespace spikeservo {
+namespace {
+
+using namespace std::chrono_literals;
+using ::testing::HasSubstr;
+using testing::CommandResult;
+using testing::ServiceSet;
+using testing::TestClient;
+using testing::shell_quote;
+
+// Physics waits for the camera as well as the command, as in training (deploy/train.sh).
+const std::string kPhysicsArgs = "--set lockstep.await_features=true";
+
+nlohmann::json json_line(const CommandResult& r) {
+  const auto j = nlohmann::json::parse(r.out, nullptr, false);
+  EXPECT_FALSE(j.is_discarded()) << r.out << r.err;
+  return j;
+}
+
+std::vector<nlohmann::json> jsonl(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::vector<nlohmann::json> out;
+  for (std::string l; std::getline(in, l);) out.push_back(nlohmann::json::parse(l));
+  return out;
+}
+
+std::vector<std::uint8_t> bytes_of(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+std::string bin(const std::string& name) { return shell_quote((ServiceSet::build_dir() / "bin" / name).string()); }
+
+// The same environment the services run in: domain, run dir, exit-with-test.
+std::string env_of(const ServiceSet& s) {
+  return "SPIKESERVO_DOMAIN=" + std::to_string(s.domain()) + " SPIKESERVO_RUN_DIR=" + shell_quote(s.run_dir().string()) +
+         " SPIKESERVO_EXIT_WITH_PID=" + std::to_string(getpid()) + " ";
+}
+
+
+// Short, fast-learning training runs for tests: the paper's lr (1e-4) needs hundreds of episodes.
+std::string learner_args(std::uint32_t episodes, std::uint32_t steps, const std::filesystem::path& run_dir) {
+  return " --episodes " + std::to_string(episodes) + " --set curriculum.start_steps=" + std::to_string(steps) +
+         " --set curriculum.end_steps=" + std::to_string(steps) + " --set snn.training.optimiser.lr=0.003" +
+         " --set connect_timeout_s=20 --run-dir " + shell_quote(run_dir.string());
+}
+
+TEST(SnnServicesTest, ShortTrainingLowersTheLossPublishesWeightsAndInferencePicksThemUp) {
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"}, {{"physics", kPhysicsArgs}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  const auto dir = services.run_dir() / "train";
+  const auto r = testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(30, 100, dir),
+                                      180s);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_THAT(r.out, HasSubstr("30/30 100%")) << "the progress line reaches the end";
+
+  const auto log = jsonl(dir / "train_log.jsonl");
+  ASSERT_EQ(log.size(), 30U);
+  double first = 0, last = 0;
+  for (int i = 0; i < 30; ++i) {
+    ASSERT_TRUE(log[i]["trained"].get<bool>()) << log[i].dump();
+    EXPECT_EQ(log[i]["steps_completed"], 100);
+    EXPECT_EQ(log[i]["missed_deadlines"], 0) << "the expert answered every step";
+    if (i < 5) first += log[i]["loss"]["bc"].get<double>() / 5;
+    if (i >= 25) last += log[i]["loss"]["bc"].get<double>() / 5;
+  }
+  EXPECT_LT(last, 0.7 * first) << "behavioural-cloning loss of the first 5 vs the last 5 episodes";
+  EXPECT_TRUE(std::filesystem::exists(dir / "checkpoints" / "latest.safetensors"));
+
+  // Version 1 = the initial weights, then one per trained episode.
+  const std::string inference_log = services.log("snn_inference");
+  EXPECT_THAT(inference_log, HasSubstr("version 31"));
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.node_matched("snn_inference", dds::topics::kSnnTelemetry, true, 1));
+  const auto e = services.cli("episode --steps 20 --seed 5 --source snn");
+  ASSERT_EQ(e.exit_code, 0) << e.out << e.err;
+  std::vector<SnnTelemetrySample> telemetry;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (telemetry.size() < 20 && std::chrono::steady_clock::now() < deadline) {
+    for (const auto& t : client.take_telemetry()) telemetry.push_back(t);
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_EQ(telemetry.size(), 20U);
+  for (const auto& t : telemetry) {
+    EXPECT_EQ(t.weights_version, 31U) << "the SNN flies the newest weights";
+    EXPECT_GT(t.compute_time_s, 0.0);
+  }
+  EXPECT_THAT(services.log("snn_inference"), HasSubstr("now flying weights version 31"));
+}
+
+TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWithoutMissingADeadline) {
+  char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
+  const std::filesystem::path wdir = mkdtemp(tmpl);
+  const auto weights = wdir / "w.safetensors";
+  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"},
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=100"},
+                       {"snn_inference", "--weights " + weights.string()}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));  // camera, expert, snn_inference
+
+  constexpr std::uint32_t kSteps = 200, kSwitchAt = 40, kBackAt = 150;
+  auto episode = std::async(std::launch::async,
+                            [&] { return services.cli("episode --steps 200 --seed 8 --episode-id 4242 --source expert"); });
+  std::vector<VehicleState> states;
+  std::uint32_t asked_at = 0;
+  while (auto s = client.next_state()) {
+    if (s->episode_id != 4242) continue;
+    states.push_back(*s);
+    if (s->terminal) break;
+    if (s->step == kSwitchAt) {
+      asked_at = s->step;
+      const auto sel = services.cli("select snn");
+      ASSERT_EQ(sel.exit_code, 0) << sel.err;
+      const auto back = services.cli("select expert --at-step " + std::to_string(kBackAt));
+      ASSERT_EQ(back.exit_code, 0) << back.err;
+    }
+  }
+  const auto r = episode.get();
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const auto j = json_line(r);
+  EXPECT_EQ(j["missed_deadlines"], 0) << services.log("physics");
+  ASSERT_EQ(states.size(), kSteps + 1);
+  // One handover to the SNN after the request, one back exactly at kBackAt.
+  std::uint32_t first_snn = 0;
+  while (first_snn < kSteps && states[first_snn].active_source != CommandSource::Snn) ++first_snn;
+  ASSERT_LT(first_snn, kBackAt) << "the SNN never took over";
+  EXPECT_GT(first_snn, asked_at);
+  for (std::uint32_t k = 0; k < kSteps; ++k) {
+    const CommandSource want = k < first_snn ? CommandSource::Expert : k < kBackAt ? CommandSource::Snn : CommandSource::Expert;
+    ASSERT_EQ(states[k].active_source, want) << "step " << k;
+    ASSERT_EQ(states[k + 1].applied_source, want) << "State(k+1) records what drove step k = " << k;
+    ASSERT_FALSE(states[k + 1].watchdog_active) << k;
+  }
+  std::filesystem::remove_all(wdir);
+}
+
+TEST(SnnServicesTest, ALearnerKilledMidRunAndResumedEndsWithTheWeightsOfAnUninterruptedRun) {
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"}, {{"physics", kPhysicsArgs}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  // DAgger per episode: half the episodes are flown by the SNN with the weights published after
+  // the previous one, so the resumed run depends on inference's deterministic swaps too.
+  const std::string args = " --dagger 0.5 --set snn.training.optimiser.lr=0.003";
+  const auto full = services.run_dir() / "full", cut = services.run_dir() / "cut";
+  const auto a = testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(10, 60, full) + args, 120s);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+
+  // Started in the background; killed once 4 episodes are in the log.
+  const auto pid_file = services.run_dir() / "learner.pid";
+  const auto start = testing::run_command(env_of(services) + "sh -c " +
+                                          shell_quote(bin("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
+                                                      " >/dev/null 2>&1 & echo $! > " + shell_quote(pid_file.string())));
+  ASSERT_EQ(start.exit_code, 0);
+  pid_t pid = -1;
+  std::ifstream(pid_file) >> pid;
+  ASSERT_GT(pid, 0);
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (std::chrono::steady_clock::now() < deadline && jsonl(cut / "train_log.jsonl").size() < 4) {
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  while (kill(pid, 0) == 0) std::this_thread::sleep_for(5ms);
+  ASSERT_LT(jsonl(cut / "train_log.jsonl").size(), 10U) << "killed before the end";
+
+  const auto b = testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
+                                          " --resume",
+                                      120s);
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  EXPECT_THAT(b.err, HasSubstr("resumed"));
+  const auto wa = bytes_of(full / "checkpoints" / "latest.safetensors");
+  const auto wb = bytes_of(cut / "checkpoints" / "latest.safetensors");
+  ASSERT_FALSE(wa.empty());
+  EXPECT_TRUE(wa == wb) << "final weights differ from the uninterrupted run";
+  const auto la = jsonl(full / "train_log.jsonl"), lb = jsonl(cut / "train_log.jsonl");
+  ASSERT_EQ(la.size(), lb.size());
+  int snn_flown = 0;
+  for (std::size_t i = 0; i < la.size(); ++i) {
+    EXPECT_EQ(la[i]["index"], lb[i]["index"]);
+    EXPECT_EQ(la[i]["loss"], lb[i]["loss"]) << "episode " << i;
+    EXPECT_EQ(la[i]["final_error"], lb[i]["final_error"]) << "episode " << i;
+    snn_flown += la[i]["snn_steps"].get<int>() > 0;
+  }
+  EXPECT_GT(snn_flown, 0) << "the SNN flew some episodes";
+}
+
+TEST(SnnServicesTest, CorruptWeightsAreRejectedClearlyAndTheOldWeightsKeepFlying) {
+  char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
+  const std::filesystem::path wdir = mkdtemp(tmpl);
+  const auto good = wdir / "good.safetensors", bad = wdir / "bad.safetensors";
+  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 4 --out " + shell_quote(good.string())).exit_code, 0);
+  auto blob = bytes_of(good);
+  blob.resize(blob.size() / 2);  // truncated
+  std::ofstream(bad, std::ios::binary).write(reinterpret_cast<const char*>(blob.data()), static_cast<std::streamsize>(blob.size()));
+
+  // A corrupt file at start: exit 2, one clear line, no service left running.
+  const auto start = testing::run_command(bin("spikeservo_snn_inference") + " --domain 0 --weights " + shell_quote(bad.string()), 30s);
+  EXPECT_EQ(start.exit_code, 2) << start.err;
+  EXPECT_THAT(start.err, HasSubstr(bad.string()));
+
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"},
+                      {{"physics", kPhysicsArgs}, {"snn_inference", "--weights " + good.string()}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));
+
+  auto fly = [&](std::uint32_t id) {
+    const auto r = services.cli("episode --steps 60 --seed 21 --source snn --episode-id " + std::to_string(id));
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    return json_line(r);
+  };
+  const auto before = fly(501);
+
+  // A corrupt file through the CLI: refused before anything is published.
+  const auto pub = services.cli("weights publish " + shell_quote(bad.string()) + " --version 7");
+  EXPECT_EQ(pub.exit_code, 2) << pub.out << pub.err;
+  EXPECT_THAT(pub.err, HasSubstr(bad.string()));
+  // A corrupt message on the topic: a flipped bit under a stale CRC.
+  auto packet = snn::make_weights_packet(bytes_of(good), 9, 0, "corrupt");
+  packet.blob[packet.blob.size() / 2] ^= 0x01;
+  ASSERT_TRUE(client.publish_weights(packet));
+  const auto after = fly(502);
+  EXPECT_EQ(after["final_pos_m"], before["final_pos_m"]) << "the same weights flew both episodes";
+  EXPECT_EQ(after["missed_deadlines"], 0);
+  EXPECT_THAT(services.log("snn_inference"), HasSubstr("rejected SnnWeights version 9"));
+  EXPECT_THAT(services.log("snn_inference"), HasSubstr("CRC-32 mismatch"));
+  std::filesystem::remove_all(wdir);
+}
+
+TEST(SnnServicesTest, KillingSnnInferenceWhileItFliesEndsTheEpisodeAsSourceLostWithTheVehicleHeld) {
+  char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
+  const std::filesystem::path wdir = mkdtemp(tmpl);
+  const auto weights = wdir / "w.safetensors";
+  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"},
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=200 --set lockstep.command_deadline_s=0.02"},
+                       {"snn_inference", "--weights " + weights.string()}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  auto client = std::make_unique<TestClient>(services.domain());
+  ASSERT_TRUE(client->physics_matched(dds::topics::kState, true, 3));
+  const pid_t inference = services.pid("snn_inference");
+
+  auto episode = std::async(std::launch::async,
+                            [&] { return services.cli("episode --steps 400 --seed 2 --episode-id 9090 --source snn"); });
+  std::vector<VehicleState> states;
+  while (auto s = client->next_state()) {
+    if (s->episode_id != 9090) continue;
+    states.push_back(*s);
+    if (s->step == 30 && !s->terminal) {
+      ASSERT_EQ(kill(inference, SIGKILL), 0);
+    }
+    if (s->terminal) break;
+  }
+  const auto r = episode.get();
+  EXPECT_NE(r.exit_code, 0) << "the episode did not complete";
+  const auto j = json_line(r);
+  EXPECT_EQ(j["status"], "source_lost") << r.out;
+  EXPECT_THAT(j["reason"].get<std::string>(), HasSubstr("no command from snn for 25 consecutive steps"));
+  ASSERT_GE(states.size(), 30U);
+  EXPECT_LT(states.size(), 150U) << "it ended soon after the kill, not at step 400";
+  const VehicleState& last = states.back();
+  EXPECT_TRUE(last.terminal);
+  EXPECT_TRUE(last.watchdog_active);
+  EXPECT_FALSE(last.crashed);
+  // Held: the watchdog's zero-velocity setpoint, not a fall.
+  EXPECT_LT(std::abs(last.body.v_W.z()), 0.1);
+  EXPECT_GT(last.body.p_W.z(), 0.5);
+  client.reset();
+  std::filesystem::remove_all(wdir);
+}
+
+}  // namespace
+}  // namespace spikeservo
