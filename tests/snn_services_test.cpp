@@ -15,6 +15,7 @@
 #include <signal.h>
 
 #include <fstream>
+#include <iostream>
 #include <future>
 #include <thread>
 
@@ -114,13 +115,17 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   const auto weights = wdir / "w.safetensors";
   ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
-                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=100"},
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=50"},
                        {"snn_inference", "--weights " + weights.string()}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   TestClient client(services.domain());
   ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));  // camera, expert, snn_inference
 
-  constexpr std::uint32_t kSteps = 200, kSwitchAt = 40, kBackAt = 150;
+  constexpr std::uint32_t kSteps = 200, kSwitchAt = 20, kBackAt = 150;
+  // The hand-back is scheduled for step 150 of this episode before it starts: a CLI started
+  // mid-flight on a loaded machine could arrive after step 150 (it would then apply late).
+  const auto back = services.cli("select expert --at-step " + std::to_string(kBackAt) + " --episode 4242");
+  ASSERT_EQ(back.exit_code, 0) << back.err;
   auto episode = std::async(std::launch::async,
                             [&] { return services.cli("episode --steps 200 --seed 8 --episode-id 4242 --source expert"); });
   std::vector<VehicleState> states;
@@ -133,12 +138,10 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
       asked_at = s->step;
       const auto sel = services.cli("select snn");
       ASSERT_EQ(sel.exit_code, 0) << sel.err;
-      const auto back = services.cli("select expert --at-step " + std::to_string(kBackAt));
-      ASSERT_EQ(back.exit_code, 0) << back.err;
     }
   }
   const auto r = episode.get();
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err << "\n--- physics log\n" << services.log("physics");
   const auto j = json_line(r);
   EXPECT_EQ(j["missed_deadlines"], 0) << services.log("physics");
   ASSERT_EQ(states.size(), kSteps + 1);
@@ -192,8 +195,22 @@ TEST(SnnServicesTest, ALearnerKilledMidRunAndResumedEndsWithTheWeightsOfAnUninte
   const auto wb = bytes_of(cut / "checkpoints" / "latest.safetensors");
   ASSERT_FALSE(wa.empty());
   EXPECT_TRUE(wa == wb) << "final weights differ from the uninterrupted run";
-  const auto la = jsonl(full / "train_log.jsonl"), lb = jsonl(cut / "train_log.jsonl");
-  ASSERT_EQ(la.size(), lb.size());
+  // A dropped attempt (a sample late on a loaded machine) is re-run with the same plan, so only
+  // the trained lines must agree; the dropped ones are shown.
+  auto trained = [](const std::vector<nlohmann::json>& log) {
+    std::vector<nlohmann::json> out;
+    for (const auto& l : log) {
+      if (l["trained"].get<bool>()) {
+        out.push_back(l);
+      } else {
+        std::cout << "dropped attempt: " << l.dump() << "\n";
+      }
+    }
+    return out;
+  };
+  const auto la = trained(jsonl(full / "train_log.jsonl")), lb = trained(jsonl(cut / "train_log.jsonl"));
+  ASSERT_EQ(la.size(), 10U);
+  ASSERT_EQ(lb.size(), 10U);
   int snn_flown = 0;
   for (std::size_t i = 0; i < la.size(); ++i) {
     EXPECT_EQ(la[i]["index"], lb[i]["index"]);
@@ -226,7 +243,7 @@ TEST(SnnServicesTest, CorruptWeightsAreRejectedClearlyAndTheOldWeightsKeepFlying
 
   auto fly = [&](std::uint32_t id) {
     const auto r = services.cli("episode --steps 60 --seed 21 --source snn --episode-id " + std::to_string(id));
-    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err << "\n--- physics log\n" << services.log("physics");
     return json_line(r);
   };
   const auto before = fly(501);

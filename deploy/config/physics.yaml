@@ -11,7 +11,7 @@ lockstep:
   motors_off_after_s: 0.0   # simulated time without commands before the motors stop (0 = never)
   max_steps_per_s: 0        # cap on wall-clock step rate (0 = as fast as the sources answer)
   source_lost_after_missed_steps: 25  # missed deadlines in a row that end the episode as source_lost (0 = never)
-  await_features: false     # also wait for the camera's Features(k) before stepping (train/fly profiles turn it on)
+  await_features: false     # also wait for the camera's Features(k) before stepping (deploy/train.sh and the up.sh train profile turn it on)
 
 realtime:                   # firmware commander watchdog
   level_after_s: 0.5

@@ -21,7 +21,13 @@ if(TARGET snn_core_test)
   add_dependencies(snn_core_test spikeservo-snn)
 endif()
 
-# Its own binary: it interposes malloc to prove inference does not allocate.
-spikeservo_unit_test(snn_alloc_test SOURCES test/snn_alloc_test.cpp DEPS spikeservo_snn_core)
+# The malloc interposer of the no-allocation tests (each its own binary): an object library, so
+# its malloc always replaces glibc's in the binaries that link it.
+if(SPIKESERVO_BUILD_TESTS)
+  add_library(spikeservo_alloc_counter OBJECT test/support/alloc_counter.cpp)
+  target_include_directories(spikeservo_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/test/support)
+  spikeservo_warnings(spikeservo_alloc_counter)
+endif()
+spikeservo_unit_test(snn_alloc_test SOURCES test/snn_alloc_test.cpp DEPS spikeservo_snn_core spikeservo_alloc_counter)
 
 spikeservo_benchmark(snn_bench SOURCES bench/snn_bench.cpp DEPS spikeservo_snn_core)

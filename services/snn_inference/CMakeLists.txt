@@ -8,8 +8,9 @@ spikeservo_unit_test(snn_inference_core_test
   SOURCES test/snn_inference_test.cpp
   DEPS spikeservo_snn_inference_core)
 
-# Its own binary: it interposes malloc to prove SnnInference::step does not allocate.
-spikeservo_unit_test(snn_inference_alloc_test SOURCES test/snn_inference_alloc_test.cpp DEPS spikeservo_snn_inference_core)
+# Its own binary: it links the malloc interposer to prove SnnInference::step does not allocate.
+spikeservo_unit_test(snn_inference_alloc_test SOURCES test/snn_inference_alloc_test.cpp
+  DEPS spikeservo_snn_inference_core spikeservo_alloc_counter)
 
 spikeservo_library(spikeservo_snn_inference_node
   SOURCES node/snn_inference_node.cpp

@@ -1,74 +1,27 @@
-// Inference must not allocate per control step. This binary interposes malloc & co. (forwarding to
-// glibc's __libc_* entry points) and counts calls while a flag is set; operator new goes through
-// malloc, so C++ allocations are counted too.
+// Inference must not allocate per control step. Allocations are counted by
+// the malloc interposer of test/support/alloc_counter.hpp.
 #include "snn_test_support.hpp"
 #include "spikeservo/snn/snn_bptt.hpp"
 #include "spikeservo/snn/snn_policy.hpp"
 #include "spikeservo/snn/snn_trainer.hpp"
 
+#include "alloc_counter.hpp"
+
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdlib>
 #include <memory>
 #include <vector>
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-
-void* malloc(std::size_t n) noexcept {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t s) noexcept {
-  count();
-  return __libc_calloc(n, s);
-}
-void* realloc(void* p, std::size_t n) noexcept {
-  count();
-  return __libc_realloc(p, n);
-}
-void* aligned_alloc(std::size_t a, std::size_t n) noexcept {
-  count();
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** out, std::size_t a, std::size_t n) noexcept {
-  count();
-  *out = __libc_memalign(a, n);
-  return *out != nullptr ? 0 : 12;  // ENOMEM
-}
-}
-
 namespace spikeservo::snn {
 namespace {
 
-struct Counting {
-  Counting() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~Counting() { g_counting = false; }
-  long stop() {
-    g_counting = false;
-    return g_allocations.load();
-  }
-};
+using Counting = spikeservo::testing::AllocationCounter;
 
 TEST(SnnAlloc, TheCounterSeesAllocations) {
   Counting c;
   auto v = std::make_unique<std::vector<int>>(100);
-  void* p = std::malloc(10);
+  void* volatile p = std::malloc(10);  // volatile: the compiler may not elide the pair
   std::free(p);
   EXPECT_GE(c.stop(), 3);
 }

@@ -77,6 +77,7 @@ class SnnInferenceNode {
       switch (r.outcome) {
         case OfferOutcome::Pending: spdlog::info("{}", r.message); break;
         case OfferOutcome::Duplicate: spdlog::debug("{}", r.message); break;
+        case OfferOutcome::Withdrawn: spdlog::info("{}", r.message); break;
         case OfferOutcome::Rejected: spdlog::warn("{}", r.message); break;
       }
       changed = true;

@@ -43,6 +43,15 @@ OfferResult SnnInference::offer(const SnnWeightsUpdate& u) {
     return w && w->source == "SnnWeights" && w->version == u.version && w->crc32 == u.crc32;
   };
   if (same(active_info_)) {
+    // A publisher that restarted from a checkpoint re-announces what it last stood behind; a set
+    // it published after that checkpoint (and is about to publish again, or not) must not fly.
+    if (pending_info_) {
+      std::string message = fmt::format("SnnWeights version {} announced again: withdrew pending version {}", u.version,
+                                        pending_info_->version);
+      pending_.reset();
+      pending_info_.reset();
+      return {OfferOutcome::Withdrawn, std::move(message)};
+    }
     return {OfferOutcome::Duplicate, fmt::format("ignored SnnWeights version {}: already flying", u.version)};
   }
   if (same(pending_info_)) {

@@ -1,68 +1,21 @@
-// SnnInference::step must not allocate (the per-Features hot path). This binary interposes malloc & co. (forwarding to
-// glibc's __libc_* entry points) and counts calls while a flag is set; operator new goes through
-// malloc, so C++ allocations are counted too.
+// SnnInference::step must not allocate (the per-Features hot path). Allocations are counted by
+// the malloc interposer of test/support/alloc_counter.hpp.
 #include "spikeservo/snn/snn_checkpoint.hpp"
 #include "spikeservo/snn/snn_weights_packet.hpp"
 #include "spikeservo/snn_inference/snn_inference.hpp"
 
+#include "alloc_counter.hpp"
+
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdlib>
 #include <memory>
 #include <vector>
 
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-
-void* malloc(std::size_t n) noexcept {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t s) noexcept {
-  count();
-  return __libc_calloc(n, s);
-}
-void* realloc(void* p, std::size_t n) noexcept {
-  count();
-  return __libc_realloc(p, n);
-}
-void* aligned_alloc(std::size_t a, std::size_t n) noexcept {
-  count();
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** out, std::size_t a, std::size_t n) noexcept {
-  count();
-  *out = __libc_memalign(a, n);
-  return *out != nullptr ? 0 : 12;  // ENOMEM
-}
-}
-
 namespace spikeservo::snn_inference {
 namespace {
 
-struct Counting {
-  Counting() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~Counting() { g_counting = false; }
-  long stop() {
-    g_counting = false;
-    return g_allocations.load();
-  }
-};
+using Counting = spikeservo::testing::AllocationCounter;
 
 TEST(SnnInferenceAlloc, TheCounterSeesAllocations) {
   Counting c;

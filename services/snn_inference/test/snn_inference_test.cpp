@@ -406,5 +406,21 @@ TEST(SnnInference, ADuplicateOfTheActiveOrPendingWeightsIsIgnored) {
   EXPECT_THAT(inf.offer(v3).message, Not(HasSubstr("ignored"))) << "an older set is not the active one";
 }
 
+TEST(SnnInference, TheActiveWeightsAnnouncedAgainWithdrawAPendingNewerSet) {
+  // A learner restarted from a checkpoint that names version 3 re-announces 3; version 4, sent
+  // just before it died, must not fly the re-run episode.
+  SnnInference inf(small_config());
+  const SnnWeightsUpdate v3 = packet(4, 3);
+  ASSERT_EQ(inf.offer(v3).outcome, OfferOutcome::Pending);
+  inf.begin_episode(1);
+  ASSERT_EQ(inf.offer(packet(5, 4)).outcome, OfferOutcome::Pending);
+  const OfferResult r = inf.offer(v3);
+  EXPECT_EQ(r.outcome, OfferOutcome::Withdrawn);
+  EXPECT_THAT(r.message, HasSubstr("withdrew pending version 4"));
+  EXPECT_FALSE(inf.pending().has_value());
+  inf.begin_episode(2);
+  EXPECT_EQ(inf.active()->version, 3U);
+}
+
 }  // namespace
 }  // namespace spikeservo::snn_inference

@@ -81,8 +81,12 @@ class LearnerNode {
       if (shutdown_.requested()) break;
       const Verdict v = learner_.finish_attempt(status, recorder_, id);
       if (v == Verdict::Retry) continue;
-      if (learner_.publish_due()) publish_weights(learner_.publish());
+      // The checkpoint goes first: if the learner dies between the two, the resumed run
+      // re-announces the version the checkpoint names, and snn_inference withdraws any newer one.
+      std::optional<SnnWeightsUpdate> weights;
+      if (learner_.publish_due()) weights = learner_.publish();
       if (learner_.checkpoint_due()) learner_.checkpoint();
+      if (weights) publish_weights(*weights);
       progress.done = learner_.episodes_handled();
       progress.steps_done += steps;
       progress.steps_left -= steps;
@@ -193,11 +197,11 @@ class LearnerNode {
     const auto now = Clock::now();
     if (tty_) {
       if (now - last_shown_ < 250ms && p.done < p.total) return;
-      std::fprintf(stdout, "\r%s\033[K", format_progress(p, extra).c_str());
+      std::fprintf(stdout, "\r%s\033[K", format_progress(p, extra, 120).c_str());
     } else {
       const std::uint32_t every = std::max<std::uint32_t>(1, p.total / 20);
       if (p.done % every != 0 && p.done < p.total) return;
-      std::fprintf(stdout, "%s\n", format_progress(p, extra).c_str());
+      std::fprintf(stdout, "%s\n", format_progress(p, extra, 120).c_str());
     }
     std::fflush(stdout);
     last_shown_ = now;

@@ -122,6 +122,11 @@ void SnnLearner::resume() {
                                          path.string(), plan == c.run_state.end() ? "none recorded" : plan->second,
                                          plan_identity()));
   }
+  const std::string training = snn::make_training_checkpoint(trainer_).training_config;
+  if (c.training_config != training) {
+    throw std::runtime_error(fmt::format("--resume: {} was trained with another snn.training section ({}); this run has {}",
+                                         path.string(), c.training_config, training));
+  }
   const auto next_index = static_cast<std::uint32_t>(run_u64(c.run_state, "run.next_index"));
   const auto rng = parse_rng(c.run_state.at("run.rng"));
   const auto version = static_cast<std::uint32_t>(run_u64(c.run_state, "run.weights_version"));

@@ -329,6 +329,15 @@ TEST_F(SnnLearnerTest, ResumeRefusesAMissingCheckpointOrAnotherPlan) {
     EXPECT_THAT(e.what(), HasSubstr("another plan"));
     EXPECT_THAT(e.what(), HasSubstr("seed 12"));
   }
+  LearnerConfig faster = small_config(dir_);
+  faster.snn.training.optimiser.lr = 0.5;
+  SnnLearner f(faster, TaskConfig{});
+  try {
+    f.resume();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("another snn.training section"));
+  }
   LearnerConfig bigger = small_config(dir_);
   bigger.snn.model.neurons = 9;
   SnnLearner b(bigger, TaskConfig{});

@@ -38,6 +38,8 @@ struct WeightsInfo {
 enum class OfferOutcome : std::uint8_t {
   Pending,    // valid: swapped in at the next episode boundary (replacing any earlier pending set)
   Duplicate,  // same version and CRC as the active or pending set (a latched replay): ignored
+  Withdrawn,  // the active set announced again while another was pending: the newest message wins,
+              // so the pending set is dropped and the active one keeps flying
   Rejected,   // failed a check; nothing changed
 };
 

@@ -65,7 +65,7 @@ class SnnLearner {
   void start_fresh();
   // Continues from run_dir's checkpoint. Throws std::runtime_error with a clear message when
   // there is none, it is corrupt, or it was written by a run with another plan (seed, episodes,
-  // curriculum, DAgger) or model; nothing is changed then.
+  // curriculum, DAgger), model or training section (loss, optimiser); nothing is changed then.
   void resume();
 
   [[nodiscard]] bool done() const { return planner_.next_index() >= config_.episodes && !current_; }
@@ -116,7 +116,6 @@ class SnnLearner {
   std::uint32_t handled_ = 0;
   std::uint32_t dropped_ = 0;
   std::uint32_t version_ = 0;            // last published
-  std::uint32_t version_at_flight_ = 0;  // what the current attempt flew with
   EpisodeRecord record_;
   std::ofstream log_;
 };
