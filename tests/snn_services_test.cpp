@@ -5,6 +5,7 @@
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/snn/snn_checkpoint.hpp"
 #include "spikeservo/snn/snn_weights_packet.hpp"
+#include "spikeservo/testing/domain_lease.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/test_client.hpp"
 
@@ -15,6 +16,8 @@
 #include <signal.h>
 
 #include <fstream>
+#include <map>
+#include <set>
 #include <iostream>
 #include <future>
 #include <thread>
@@ -28,6 +31,10 @@ using testing::CommandResult;
 using testing::ServiceSet;
 using testing::TestClient;
 using testing::shell_quote;
+
+// Discovery of each new CLI participant competes with five busy services for two cores when
+// ctest runs tests in parallel; the CLI's 5 s defaults are for people, not for loaded CI.
+const std::string kCliPatience = " --set connect_timeout_s=30 --set start_timeout_s=30 --set ack_timeout_s=30";
 
 // Physics waits for the camera as well as the command, as in training (deploy/train.sh).
 const std::string kPhysicsArgs = "--set lockstep.await_features=true";
@@ -93,7 +100,7 @@ TEST(SnnServicesTest, ShortTrainingLowersTheLossPublishesWeightsAndInferencePick
   EXPECT_THAT(inference_log, HasSubstr("version 31"));
   TestClient client(services.domain());
   ASSERT_TRUE(client.node_matched("snn_inference", dds::topics::kSnnTelemetry, true, 1));
-  const auto e = services.cli("episode --steps 20 --seed 5 --source snn");
+  const auto e = services.cli("episode --steps 20 --seed 5 --source snn" + kCliPatience);
   ASSERT_EQ(e.exit_code, 0) << e.out << e.err;
   std::vector<SnnTelemetrySample> telemetry;
   const auto deadline = std::chrono::steady_clock::now() + 5s;
@@ -124,10 +131,10 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   constexpr std::uint32_t kSteps = 200, kSwitchAt = 20, kBackAt = 150;
   // The hand-back is scheduled for step 150 of this episode before it starts: a CLI started
   // mid-flight on a loaded machine could arrive after step 150 (it would then apply late).
-  const auto back = services.cli("select expert --at-step " + std::to_string(kBackAt) + " --episode 4242");
+  const auto back = services.cli("select expert --at-step " + std::to_string(kBackAt) + " --episode 4242" + kCliPatience);
   ASSERT_EQ(back.exit_code, 0) << back.err;
   auto episode = std::async(std::launch::async,
-                            [&] { return services.cli("episode --steps 200 --seed 8 --episode-id 4242 --source expert"); });
+                            [&] { return services.cli("episode --steps 200 --seed 8 --episode-id 4242 --source expert" + kCliPatience); });
   std::vector<VehicleState> states;
   std::uint32_t asked_at = 0;
   while (auto s = client.next_state()) {
@@ -136,7 +143,7 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
     if (s->terminal) break;
     if (s->step == kSwitchAt) {
       asked_at = s->step;
-      const auto sel = services.cli("select snn");
+      const auto sel = services.cli("select snn" + kCliPatience);
       ASSERT_EQ(sel.exit_code, 0) << sel.err;
     }
   }
@@ -242,7 +249,7 @@ TEST(SnnServicesTest, CorruptWeightsAreRejectedClearlyAndTheOldWeightsKeepFlying
   ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));
 
   auto fly = [&](std::uint32_t id) {
-    const auto r = services.cli("episode --steps 60 --seed 21 --source snn --episode-id " + std::to_string(id));
+    const auto r = services.cli("episode --steps 60 --seed 21 --source snn --episode-id " + std::to_string(id) + kCliPatience);
     EXPECT_EQ(r.exit_code, 0) << r.out << r.err << "\n--- physics log\n" << services.log("physics");
     return json_line(r);
   };
@@ -278,7 +285,7 @@ TEST(SnnServicesTest, KillingSnnInferenceWhileItFliesEndsTheEpisodeAsSourceLostW
   const pid_t inference = services.pid("snn_inference");
 
   auto episode = std::async(std::launch::async,
-                            [&] { return services.cli("episode --steps 400 --seed 2 --episode-id 9090 --source snn"); });
+                            [&] { return services.cli("episode --steps 400 --seed 2 --episode-id 9090 --source snn" + kCliPatience); });
   std::vector<VehicleState> states;
   while (auto s = client->next_state()) {
     if (s->episode_id != 9090) continue;
@@ -303,6 +310,93 @@ TEST(SnnServicesTest, KillingSnnInferenceWhileItFliesEndsTheEpisodeAsSourceLostW
   EXPECT_LT(std::abs(last.body.v_W.z()), 0.1);
   EXPECT_GT(last.body.p_W.z(), 0.5);
   client.reset();
+  std::filesystem::remove_all(wdir);
+}
+
+TEST(SnnServicesTest, PerStepDaggerMixesBothSourcesInOneEpisodeAndStillTrainsOnEveryStep) {
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"}, {{"physics", kPhysicsArgs}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));
+  const auto dir = services.run_dir() / "dagger";
+  auto learner = std::async(std::launch::async, [&] {
+    return testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(3, 80, dir) +
+                                    " --dagger 0.5 --set dagger.mode=step",
+                                120s);
+  });
+  // Per episode: which sources drove (State(k+1).applied_source is what drove step k).
+  std::map<std::uint32_t, std::set<CommandSource>> drove;
+  std::uint32_t terminals = 0, watchdog_steps = 0;
+  while (terminals < 3) {
+    const auto st = client.next_state(30000ms);
+    if (!st) break;
+    if (st->step > 0) drove[st->episode_id].insert(st->applied_source);
+    watchdog_steps += st->watchdog_active ? 1 : 0;
+    terminals += st->terminal ? 1 : 0;
+  }
+  const auto r = learner.get();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(drove.size(), 3U);
+  for (const auto& [id, sources] : drove) {
+    EXPECT_EQ(sources, (std::set<CommandSource>{CommandSource::Expert, CommandSource::Snn})) << "episode " << id;
+  }
+  EXPECT_EQ(watchdog_steps, 0U) << "every scheduled source answered in time";
+  const auto log = jsonl(dir / "train_log.jsonl");
+  ASSERT_EQ(log.size(), 3U);
+  for (const auto& l : log) {
+    EXPECT_TRUE(l["trained"].get<bool>()) << l.dump();
+    EXPECT_GT(l["snn_steps"].get<int>(), 10);
+    EXPECT_LT(l["snn_steps"].get<int>(), 70);
+  }
+}
+
+TEST(SnnServicesTest, ALearnerWithoutPhysicsFailsClearlyAfterItsConnectTimeout) {
+  testing::DomainLease lease;
+  char tmpl[] = "/tmp/spikeservo-learner-XXXXXX";
+  const std::filesystem::path dir = mkdtemp(tmpl);
+  const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " " +
+                                          bin("spikeservo_snn_learner") + " --set connect_timeout_s=1 --run-dir " +
+                                          shell_quote(dir.string()),
+                                      30s);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err + r.out, HasSubstr("no physics (EpisodeRequest reader) on DDS domain " + std::to_string(lease.id())));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SnnServicesTest, SnnInferenceWithoutWeightsDoesNotAnswerSoTheWatchdogHoldsAndTheEpisodeEndsSourceLost) {
+  ServiceSet services({"physics", "camera", "snn_inference"}, {{"physics", kPhysicsArgs + " --set lockstep.command_deadline_s=0.02"}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  const auto r = services.cli("episode --steps 200 --seed 4 --source snn" + kCliPatience);
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  const auto j = json_line(r);
+  EXPECT_EQ(j["status"], "source_lost");
+  EXPECT_EQ(j["steps"], 25);
+  EXPECT_EQ(j["missed_deadlines"], 25);
+  EXPECT_THAT(services.log("snn_inference"), HasSubstr("no weights to fly"));
+}
+
+TEST(SnnServicesTest, TheFlySnnProfileStartsTheSetWithTheWeightsAndSelectsTheSnn) {
+  char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
+  const std::filesystem::path wdir = mkdtemp(tmpl);
+  const auto weights = wdir / "w.safetensors";
+  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 6 --out " + shell_quote(weights.string())).exit_code, 0);
+  ServiceSet services({"fly-snn", "--weights", weights.string()});
+  ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
+  EXPECT_THAT(services.up_result().out, HasSubstr("profile fly-snn"));
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));  // camera, expert, snn_inference
+  // `--source none` keeps the selection the profile made.
+  const auto r = services.cli("episode --steps 40 --seed 4 --source none --episode-id 616" + kCliPatience);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  std::uint32_t snn_steps = 0;
+  while (auto st = client.next_state(5000ms)) {
+    if (st->episode_id != 616) continue;
+    if (st->terminal) break;
+    EXPECT_EQ(st->active_source, CommandSource::Snn) << "step " << st->step;
+    ++snn_steps;
+  }
+  EXPECT_EQ(snn_steps, 40U);
+  EXPECT_THAT(services.log("snn_inference"), HasSubstr(weights.string()));
   std::filesystem::remove_all(wdir);
 }
 

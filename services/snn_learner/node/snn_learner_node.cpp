@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cstdio>
 #include <functional>
+#include <vector>
 
 namespace spikeservo::learner {
 namespace {
@@ -120,11 +121,19 @@ class LearnerNode {
                           {"physics (EpisodeStatus writer)", [&] { return status_reader_.matched_count() > 0; }},
                           {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }},
                           {"a command source (Command writer)", [&] { return command_reader_.matched_count() > 0; }}};
-    for (const Need& n : needs) {
+    std::vector<Need> all(std::begin(needs), std::end(needs));
+    // With DAgger the SNN flies from the first planned episode on: snn_inference must have the
+    // announced weights before that episode's request, so it has to be matched first.
+    if (learner_.config().dagger.beta > 0.0) {
+      all.push_back({"snn_inference (SnnWeights reader; needed for DAgger)",
+                     [&] { return weights_writer_.matched_count() > 0; }});
+    }
+    for (const Need& n : all) {
       while (!n.ok()) {
         if (shutdown_.requested()) return false;
         if (Clock::now() >= deadline) {
-          spdlog::error("no {} on DDS domain {} within {:.0f} s: start physics, camera and expert first (deploy/up.sh)",
+          spdlog::error("no {} on DDS domain {} within {:.0f} s: start physics, camera, expert (and snn_inference for "
+                        "DAgger) first, e.g. with deploy/train.sh",
                         n.what, participant_.domain_id(), learner_.config().connect_timeout_s);
           return false;
         }
