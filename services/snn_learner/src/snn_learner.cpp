@@ -64,8 +64,10 @@ nlohmann::json EpisodeRecord::to_json() const {
     j["mean_rate"] = loss.rbar;
     j["warmup_steps"] = loss.warmup_steps;
   }
-  j["final_error_m"] = final_error_m;
-  j["final_error"] = vec3(final_error_W);
+  if (outcome != "lost") {  // without physics's status there is no final position
+    j["final_error_m"] = final_error_m;
+    j["final_error"] = vec3(final_error_W);
+  }
   j["marker_lost_fraction"] = marker_lost_fraction;
   j["missed_deadlines"] = missed_deadlines;
   j["weights_version"] = weights_version;
@@ -243,11 +245,14 @@ Verdict SnnLearner::finish_attempt(const std::optional<EpisodeStatus>& status, c
   return Verdict::Train;
 }
 
-bool SnnLearner::publish_due() const { return !current_ && (handled_ % config_.publish_every == 0 || done()); }
+bool SnnLearner::publish_due() const {
+  return !current_ && trainer_.episodes() != published_episodes_ && (handled_ % config_.publish_every == 0 || done());
+}
 bool SnnLearner::checkpoint_due() const { return !current_ && (handled_ % config_.checkpoint_every == 0 || done()); }
 
 SnnWeightsUpdate SnnLearner::publish() {
   ++version_;
+  published_episodes_ = trainer_.episodes();
   std::vector<std::uint8_t> blob =
       snn::encode_weights(config_.snn.model, trainer_.params(), {{"run.episodes_trained", std::to_string(trainer_.episodes())}});
   std::filesystem::create_directories(checkpoint_dir());
@@ -261,6 +266,7 @@ SnnWeightsUpdate SnnLearner::announce() {
   std::vector<std::uint8_t> blob = snn::read_file_bytes(published_path(version_));
   const auto w = snn::decode_weights(blob, published_path(version_).string(), &config_.snn.model);
   const auto episodes = w.metadata.count("run.episodes_trained") ? std::stoul(w.metadata.at("run.episodes_trained")) : 0;
+  published_episodes_ = episodes;
   return snn::make_weights_packet(std::move(blob), version_, static_cast<std::uint32_t>(episodes),
                                   fmt::format("snn_learner seed {} (re-announced)", config_.seed));
 }

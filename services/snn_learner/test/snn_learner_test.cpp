@@ -15,6 +15,7 @@ namespace spikeservo::learner {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 TEST(Curriculum, RampsLinearlyFromStartToEndSteps) {
   CurriculumConfig c;
@@ -240,6 +241,8 @@ TEST_F(SnnLearnerTest, AnEpisodeWithAMissingSampleIsRetriedThenSkippedNeverTrain
   EXPECT_EQ(l.attempt(), 2U);
   EXPECT_EQ(l.finish_attempt(fly(l.plan(), r, 2, true), r, 2), Verdict::Skip);
   EXPECT_TRUE(l.trainer().params() == before) << "nothing was trained";
+  (void)l.announce();  // version 1: the initial weights
+  EXPECT_FALSE(l.publish_due()) << "a skipped episode changed nothing worth a new version";
   EXPECT_EQ(l.dropped_attempts(), 2U);
   EXPECT_EQ(l.plan().index, 1U);
   // No status at all, then an aborted attempt: both re-run.
@@ -254,6 +257,7 @@ TEST_F(SnnLearnerTest, AnEpisodeWithAMissingSampleIsRetriedThenSkippedNeverTrain
   EXPECT_THAT(log[0], HasSubstr("\"dropped\":\"missing Features for 1 step (first: 15)\""));
   EXPECT_THAT(log[1], HasSubstr("skipped after 2 attempts"));
   EXPECT_THAT(log[2], HasSubstr("\"outcome\":\"lost\""));
+  EXPECT_THAT(log[2], Not(HasSubstr("final_error"))) << "no status, no final position";
   EXPECT_THAT(log[3], HasSubstr("source_lost: no command from snn"));
 }
 

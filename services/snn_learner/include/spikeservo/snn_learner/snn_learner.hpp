@@ -79,7 +79,8 @@ class SnnLearner {
   Verdict finish_attempt(const std::optional<EpisodeStatus>& status, const EpisodeRecorder& recorder,
                          std::uint32_t episode_id);
 
-  // After finish_attempt returned Train or Skip: whether to publish / checkpoint now.
+  // After finish_attempt returned Train or Skip: whether to publish (only when something was
+  // trained since the last version) / checkpoint now.
   [[nodiscard]] bool publish_due() const;
   [[nodiscard]] bool checkpoint_due() const;
 
@@ -116,6 +117,7 @@ class SnnLearner {
   std::uint32_t handled_ = 0;
   std::uint32_t dropped_ = 0;
   std::uint32_t version_ = 0;            // last published
+  std::uint64_t published_episodes_ = 0;  // trainer episodes behind version_ (none new: nothing to publish)
   EpisodeRecord record_;
   std::ofstream log_;
 };
