@@ -10,7 +10,6 @@
 
 #include <spdlog/spdlog.h>
 #include <spikeservo/msg/CommandPubSubTypes.h>
-#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/FeaturesPubSubTypes.h>
 #include <spikeservo/msg/SnnTelemetryPubSubTypes.h>
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
@@ -28,19 +27,16 @@ class SnnInferenceNode {
       : shutdown_(*rt.shutdown),
         participant_(rt.participant),
         features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
-        request_reader_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         weights_reader_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
         command_writer_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
         telemetry_writer_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
         reporter_(participant_, "snn_inference"),
         core_(core) {
     reporter_.track(features_reader_);
-    reporter_.track(request_reader_);
     reporter_.track(weights_reader_);
     reporter_.track(command_writer_);
     reporter_.track(telemetry_writer_);
     ws_.attach(features_reader_.data_condition())
-        .attach(request_reader_.data_condition())
         .attach(weights_reader_.data_condition())
         .attach(shutdown_.guard());
     // Weights that arrived just before an episode starts are the ones it flies.
@@ -55,11 +51,10 @@ class SnnInferenceNode {
     reporter_.set_state(dds::NodeState::Idle);
     while (!shutdown_.requested()) {
       ws_.wait(dds::NodeStatusReporter::kPeriod);
-      // Requests first, then weights (so weights published before a request are pending before
-      // that episode's first Features), then Features.
-      while (request_reader_.take(request_msg_)) {
-        if (request_msg_.episode_id() != 0) core_.on_episode_request(request_msg_.episode_id());
-      }
+      // Weights first, so weights acknowledged before an episode's request are pending before
+      // its first Features. Episode boundaries come from the Features themselves (a new id, or
+      // step 0): EpisodeRequest has physics as its only reader, because requesters treat "my
+      // writer matched a reader and it acknowledged" as "physics has the request".
       drain_weights();
       while (features_reader_.take(features_msg_)) answer();
       reporter_.publish_if_due();
@@ -118,7 +113,6 @@ class SnnInferenceNode {
   dds::ShutdownSignal& shutdown_;
   dds::Participant participant_;
   dds::Reader<wire::FeaturesPubSubType> features_reader_;
-  dds::Reader<wire::EpisodeRequestPubSubType> request_reader_;
   dds::Reader<wire::SnnWeightsPubSubType> weights_reader_;
   dds::Writer<wire::CommandPubSubType> command_writer_;
   dds::Writer<wire::SnnTelemetryPubSubType> telemetry_writer_;
@@ -126,7 +120,6 @@ class SnnInferenceNode {
   dds::WaitSet ws_;
   SnnInference& core_;
   wire::Features features_msg_;
-  wire::EpisodeRequest request_msg_;
   wire::SnnWeights weights_msg_;
   wire::Command command_msg_;
   std::uint64_t answered_ = 0;

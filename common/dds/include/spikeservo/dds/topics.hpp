@@ -11,6 +11,8 @@ namespace topics {
 inline constexpr std::string_view kState = "rt/spikeservo/state";
 inline constexpr std::string_view kCommand = "rt/spikeservo/command";
 inline constexpr std::string_view kFeatures = "rt/spikeservo/features";
+// Physics is its only reader: the CLI and the learner take "my request writer matched a reader
+// and every reader acknowledged" to mean physics has the request.
 inline constexpr std::string_view kEpisodeRequest = "rt/spikeservo/episode_request";
 inline constexpr std::string_view kEpisodeStatus = "rt/spikeservo/episode_status";
 inline constexpr std::string_view kSourceSelect = "rt/spikeservo/source_select";
