@@ -9,6 +9,7 @@
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/test_client.hpp"
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -397,6 +398,53 @@ TEST(SnnServicesTest, TheFlySnnProfileStartsTheSetWithTheWeightsAndSelectsTheSnn
   }
   EXPECT_EQ(snn_steps, 40U);
   EXPECT_THAT(services.log("snn_inference"), HasSubstr(weights.string()));
+  std::filesystem::remove_all(wdir);
+}
+
+TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndWritesConsistentMetrics) {
+  char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
+  const std::filesystem::path wdir = mkdtemp(tmpl);
+  const auto weights = wdir / "w.safetensors";
+  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 2 --out " + shell_quote(weights.string())).exit_code, 0);
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"}, {{"physics", kPhysicsArgs}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  const auto out = services.run_dir() / "eval";
+  const auto r = services.cli("evaluate --weights " + shell_quote(weights.string()) + " --poses 2 --steps 80 --seed 9 --out " +
+                                  shell_quote(out.string()) + kCliPatience,
+                              120s);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_THAT(r.out, HasSubstr("| runs | 2 | 2 |"));
+  std::ifstream f(out / "summary.json");
+  const auto s = nlohmann::json::parse(f);
+  ASSERT_EQ(s["runs"].size(), 4U);
+  std::map<int, std::vector<nlohmann::json>> by_pose;
+  for (const auto& run : s["runs"]) {
+    EXPECT_EQ(run["success"].get<bool>(),
+              run["final_error_m"].get<double>() < 0.10 && run["outcome"] != "crashed" && run["outcome"] != "out_of_bounds")
+        << run.dump();
+    EXPECT_EQ(run["missing_samples"], 0);
+    by_pose[run["pose"].get<int>()].push_back(run);
+    const auto csv = out / "runs" / fmt::format("pose{:03d}_{}.csv", run["pose"].get<int>(), run["controller"].get<std::string>());
+    std::ifstream c(csv);
+    const auto lines = std::count(std::istreambuf_iterator<char>(c), std::istreambuf_iterator<char>(), '\n');
+    EXPECT_EQ(lines, run["steps"].get<int>() + 1) << csv << ": a header and one line per step";
+  }
+  ASSERT_EQ(by_pose.size(), 2U);
+  for (const auto& [pose, runs] : by_pose) {
+    ASSERT_EQ(runs.size(), 2U);
+    EXPECT_EQ(runs[0]["p0"], runs[1]["p0"]) << "both controllers start from the same pose";
+    for (const auto& run : runs) {
+      const bool snn = run["controller"] == "snn";
+      EXPECT_EQ(run["mean_rate"].is_null(), !snn) << "spike metrics only for the SNN";
+      EXPECT_EQ(run["snn_energy_nj_per_step"].is_null(), !snn);
+    }
+  }
+  EXPECT_DOUBLE_EQ(s["expert"]["success_rate"].get<double>(), 0.0) << "80 steps are too few to arrive";
+  EXPECT_TRUE(std::filesystem::exists(out / "summary.md"));
+  // A corrupt weights file: exit 2 before anything flies.
+  const auto bad = services.cli("evaluate --weights /etc/hostname --poses 1 --out " + shell_quote((out / "bad").string()));
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(out / "bad"));
   std::filesystem::remove_all(wdir);
 }
 

@@ -11,6 +11,7 @@
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
+#include "node/eval_runner.hpp"
 #include "spikeservo/expert/expert_config.hpp"
 #include "spikeservo/harness/in_process_harness.hpp"
 #include "spikeservo/msgs/adapters.hpp"
@@ -411,6 +412,18 @@ int run(int argc, char** argv) {
   publish_cmd->add_option("--inference-config", wp.inference_config, "snn_inference config whose model the file must fit")
       ->capture_default_str();
 
+  evaluator::EvaluateOptions ev;
+  std::filesystem::path eval_inference_config = config_dir() / "snn_inference.yaml";
+  auto* eval_cmd = app.add_subcommand(
+      "evaluate", "fly the expert and the SNN, each alone, from the same seeded poses; write runs and metrics to --out");
+  eval_cmd->add_option("--weights", ev.weights, "the SNN's weights (safetensors); snn_inference flies them")->required();
+  eval_cmd->add_option("--poses", ev.poses, "initial poses")->capture_default_str()->check(CLI::Range(1U, 100000U));
+  eval_cmd->add_option("--seed", ev.seed, "seed of the held-out poses")->capture_default_str();
+  eval_cmd->add_option("--steps", ev.steps, "control steps per run")->capture_default_str()->check(CLI::Range(3U, 100000U));
+  eval_cmd->add_option("--out", ev.out, "output directory (runs/, summary.json, summary.md)")->capture_default_str();
+  eval_cmd->add_option("--inference-config", eval_inference_config, "snn_inference config whose model the file must fit")
+      ->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   init_logging("cli", options.log_level);
   const auto cfg = options.load_config<CliConfig>();
@@ -425,6 +438,12 @@ int run(int argc, char** argv) {
     const SnnWeightsUpdate packet = weights_packet(wp);
     dds::NodeRuntime rt = dds::make_node_runtime(options);
     return weights_publish(packet, cfg, rt);
+  }
+  if (eval_cmd->parsed()) {
+    const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(eval_inference_config);
+    ev.connect_timeout_s = cfg.connect_timeout_s;
+    dds::NodeRuntime rt = dds::make_node_runtime(options);
+    return evaluator::run_evaluation(ev, world, inference.model, rt);
   }
   dds::NodeRuntime rt = dds::make_node_runtime(options);
   if (select_cmd->parsed()) return select_source(sel, cfg, rt);

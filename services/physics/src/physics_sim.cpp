@@ -99,6 +99,17 @@ void PhysicsSim::abort(const std::string& reason) {
 
 void PhysicsSim::submit_source_select(const SourceSelect& select) {
   if (select.source == CommandSource::None) return;
+  // Between episodes a next-step selection sets the latched source at once: it is what an episode
+  // requesting SOURCE_NONE starts with, while an episode that names its source gets that source.
+  if (!running_ && select.effective_step == SourceSelect::kNextStep) {
+    if (latched_ != select.source) {
+      spdlog::info("source {} selected between episodes (requested by {})", to_string(select.source),
+                   select.requested_by.empty() ? "?" : select.requested_by);
+    }
+    latched_ = select.source;
+    active_ = select.source;
+    return;
+  }
   if (pending_.size() >= 16) {
     spdlog::warn("source selection queue full; dropping the oldest request");
     pending_.erase(pending_.begin());

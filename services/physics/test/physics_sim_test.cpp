@@ -207,6 +207,21 @@ TEST_F(PhysicsSimTest, SourceSelectionTakesEffectAtTheNextStepOrExactlyAtItsSche
   EXPECT_EQ(sim.begin_step().active_source, CommandSource::Snn);
 }
 
+TEST_F(PhysicsSimTest, ASelectionBetweenEpisodesLatchesButAnEpisodeNamingItsSourceGetsThatSource) {
+  PhysicsSim sim(world_, cfg_);
+  sim.submit_source_select(SourceSelect{CommandSource::Snn, 0, SourceSelect::kNextStep, "t"});
+  sim.start(request({0, 0, 1}, 5, 1));  // source expert
+  EXPECT_EQ(sim.begin_step().active_source, CommandSource::Expert);
+  while (sim.running()) {
+    sim.apply(command(sim, Eigen::Vector3d::Zero()));
+    if (sim.running()) sim.begin_step();
+  }
+  EpisodeRequest keep = request({0, 0, 1}, 5, 2);
+  keep.source = CommandSource::None;
+  sim.start(keep);
+  EXPECT_EQ(sim.begin_step().active_source, CommandSource::Snn) << "SOURCE_NONE keeps the latched selection";
+}
+
 TEST_F(PhysicsSimTest, AScheduledSelectionThatArrivesLateIsAppliedAndCounted) {
   PhysicsSim sim(world_, cfg_);
   sim.start(request({0, 0, 1}, 10));

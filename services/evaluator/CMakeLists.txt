@@ -1,0 +1,14 @@
+# evaluator: SNN against expert from the same initial poses (issue 6). The core scores recorded
+# runs; the runner (node/) flies them over DDS for `spikeservo evaluate`.
+spikeservo_library(spikeservo_evaluator_core
+  SOURCES src/eval_metrics.cpp
+  PUBLIC_DEPS spikeservo_common nlohmann_json::nlohmann_json)
+
+spikeservo_unit_test(evaluator_core_test
+  SOURCES test/eval_metrics_test.cpp
+  DEPS spikeservo_evaluator_core)
+
+spikeservo_library(spikeservo_evaluator_node
+  SOURCES node/eval_runner.cpp
+  PUBLIC_DEPS spikeservo_evaluator_core spikeservo_dds spikeservo_msg_adapters spikeservo_snn_core)
+target_include_directories(spikeservo_evaluator_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,301 @@
+#include "eval_runner.hpp"
+
+#include "spikeservo/common/initial_pose.hpp"
+#include "spikeservo/common/rng.hpp"
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/evaluator/eval_metrics.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/snn/safetensors.hpp"
+#include "spikeservo/snn/snn_checkpoint.hpp"
+#include "spikeservo/snn/snn_weights_packet.hpp"
+
+#include <spdlog/spdlog.h>
+#include <spikeservo/msg/CommandPubSubTypes.h>
+#include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
+#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
+#include <spikeservo/msg/FeaturesPubSubTypes.h>
+#include <spikeservo/msg/SnnTelemetryPubSubTypes.h>
+#include <spikeservo/msg/SnnWeightsPubSubTypes.h>
+#include <spikeservo/msg/StatePubSubTypes.h>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <stdexcept>
+
+namespace spikeservo::evaluator {
+namespace {
+
+namespace wire = spikeservo::msg;
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+// Stream tag of evaluation poses (common/initial_pose.hpp lists the others).
+constexpr std::uint64_t kSeedStreamEvaluation = 201;
+
+std::chrono::milliseconds ms(double s) { return std::chrono::milliseconds(static_cast<long long>(s * 1e3)); }
+
+class Runner {
+ public:
+  Runner(dds::NodeRuntime& rt, const EvaluateOptions& o)
+      : rt_(rt),
+        o_(o),
+        participant_(rt.participant),
+        requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
+        weights_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
+        states_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
+        features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
+        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
+        telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
+        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents) {
+    ws_.attach(states_.data_condition())
+        .attach(features_.data_condition())
+        .attach(commands_.data_condition())
+        .attach(telemetry_.data_condition())
+        .attach(status_.data_condition())
+        .attach(rt.shutdown->guard());
+  }
+
+  // Everyone the runs need; the message names the first missing one.
+  std::optional<std::string> connect() {
+    const auto t = ms(o_.connect_timeout_s);
+    if (!requests_.wait_for_matched(1, t) || !status_.wait_for_matched(1, t)) return "physics";
+    if (!features_.wait_for_matched(1, t)) return "the camera";
+    if (!weights_.wait_for_matched(1, t) || !telemetry_.wait_for_matched(1, t)) return "snn_inference";
+    if (!commands_.wait_for_matched(2, t)) return "the expert";  // expert + snn_inference
+    if (!states_.wait_for_matched(1, t)) return "physics (State)";
+    return std::nullopt;
+  }
+
+  bool publish(const SnnWeightsUpdate& w) {
+    weights_.write(msgs::to_msg(w));
+    return weights_.wait_for_acknowledgments(10s);
+  }
+
+  // One run; nullopt (logged) when it could not be recorded completely.
+  std::optional<EvalRun> fly(std::uint32_t pose_index, std::uint64_t seed, const InitialPose& pose, CommandSource c,
+                             std::uint32_t expected_version) {
+    drain();
+    EvalRun run;
+    run.pose_index = pose_index;
+    run.seed = seed;
+    run.controller = c;
+    run.p0_W = pose.p_W;
+    run.steps.assign(o_.steps, EvalStep{});
+    for (std::uint32_t k = 0; k < o_.steps; ++k) run.steps[k].step = k;
+    have_state_.assign(o_.steps, 0);
+    run_ = &run;
+    id_ = id_base_ + runs_++;
+    finished_.reset();
+    EpisodeRequest r;
+    r.episode_id = id_;
+    r.seed = seed;
+    r.pose = pose;
+    r.num_steps = o_.steps;
+    r.source = c;
+    requests_.write(msgs::to_msg(r));
+    if (!requests_.wait_for_acknowledgments(10s)) spdlog::warn("episode {}: physics did not acknowledge", id_);
+    const auto deadline = Clock::now() + 30s + std::chrono::milliseconds(100) * o_.steps;
+    while (!finished_ && !rt_.shutdown->requested() && Clock::now() < deadline) {
+      ws_.wait_until(std::min(deadline, Clock::now() + 250ms));
+      drain();
+    }
+    if (!finished_) {
+      spdlog::error("episode {} ({} from pose {}): no EpisodeStatus(FINISHED) in time", id_, to_string(c), pose_index);
+      return std::nullopt;
+    }
+    run.status = *finished_;
+    const std::uint32_t n = finished_->steps_completed;
+    const auto grace = Clock::now() + ms(o_.sample_grace_s);
+    while (!complete(run, n, c) && Clock::now() < grace && !rt_.shutdown->requested()) {
+      ws_.wait_until(grace);
+      drain();
+    }
+    run_ = nullptr;
+    run.steps.resize(n);
+    if (!complete(run, n, c)) {
+      spdlog::error("episode {} ({} from pose {}): samples missing after {:.1f} s", id_, to_string(c), pose_index,
+                    o_.sample_grace_s);
+      return std::nullopt;
+    }
+    if (c == CommandSource::Snn) {
+      for (const auto& s : run.steps) {
+        if (s.weights_version != expected_version) {
+          throw std::runtime_error(fmt::format("snn_inference flew weights version {} at step {}, not the evaluated {}",
+                                               s.weights_version, s.step, expected_version));
+        }
+      }
+    }
+    return run;
+  }
+
+ private:
+  bool complete(const EvalRun& run, std::uint32_t n, CommandSource c) const {
+    for (std::uint32_t k = 0; k < n; ++k) {
+      const EvalStep& s = run.steps[k];
+      if (!have_state_[k] || !s.o || !s.expert_v_W) return false;
+      if (c == CommandSource::Snn && (!s.snn_v_W || !s.rate)) return false;
+    }
+    return true;
+  }
+
+  EvalStep* at(std::uint32_t episode, std::uint32_t step) {
+    if (run_ == nullptr || episode != id_ || step >= run_->steps.size()) return nullptr;
+    return &run_->steps[step];
+  }
+
+  void drain() {
+    while (states_.take(state_msg_)) {
+      const auto s = msgs::from_msg(state_msg_);
+      if (!s || s->terminal) continue;
+      if (EvalStep* e = at(s->episode_id, s->step)) {
+        e->t_s = s->sim_time_s;
+        e->p_W = s->body.p_W;
+        e->v_W = s->body.v_W;
+        e->active = s->active_source;
+        e->watchdog = s->watchdog_active;
+        have_state_[s->step] = 1;
+      }
+    }
+    while (features_.take(features_msg_)) {
+      const FeatureVector f = msgs::from_msg(features_msg_);
+      if (EvalStep* e = at(f.episode_id, f.step)) {
+        e->o = f.o;
+        e->visible = f.visible;
+      }
+    }
+    while (commands_.take(command_msg_)) {
+      const auto c = msgs::from_msg(command_msg_);
+      if (!c) continue;
+      if (EvalStep* e = at(c->episode_id, c->step)) {
+        if (c->source == CommandSource::Expert) e->expert_v_W = c->v_W;
+        if (c->source == CommandSource::Snn) e->snn_v_W = c->v_W;
+      }
+    }
+    while (telemetry_.take(telemetry_msg_)) {
+      const SnnTelemetrySample t = msgs::from_msg(telemetry_msg_);
+      if (EvalStep* e = at(t.episode_id, t.step)) {
+        e->rate = t.mean_rate;
+        e->spikes = t.spike_count;
+        e->weights_version = t.weights_version;
+      }
+    }
+    wire::EpisodeStatus m;
+    while (status_.take(m)) {
+      const auto s = msgs::from_msg(m);
+      if (s && s->episode_id == id_ && s->event == EpisodeEvent::Finished) finished_ = s;
+    }
+  }
+
+  dds::NodeRuntime& rt_;
+  const EvaluateOptions& o_;
+  dds::Participant participant_;
+  dds::Writer<wire::EpisodeRequestPubSubType> requests_;
+  dds::Writer<wire::SnnWeightsPubSubType> weights_;
+  dds::Reader<wire::StatePubSubType> states_;
+  dds::Reader<wire::FeaturesPubSubType> features_;
+  dds::Reader<wire::CommandPubSubType> commands_;
+  dds::Reader<wire::SnnTelemetryPubSubType> telemetry_;
+  dds::Reader<wire::EpisodeStatusPubSubType> status_;
+  dds::WaitSet ws_;
+  wire::State state_msg_;
+  wire::Features features_msg_;
+  wire::Command command_msg_;
+  wire::SnnTelemetry telemetry_msg_;
+  EvalRun* run_ = nullptr;
+  std::vector<std::uint8_t> have_state_;
+  std::optional<EpisodeStatus> finished_;
+  std::uint32_t id_ = 0;
+  std::uint32_t id_base_ = 1 + static_cast<std::uint32_t>((static_cast<std::uint64_t>(getpid()) << 16) % 0x40000000ULL);
+  std::uint32_t runs_ = 0;
+};
+
+void write_csv(const std::filesystem::path& path, const EvalRun& r) {
+  std::ofstream f(path);
+  f << "step,t_s,px,py,pz,vx,vy,vz,active,watchdog,expert_vx,expert_vy,expert_vz,snn_vx,snn_vy,snn_vz,q,dx,dy,s,gx,gy,"
+       "visible,rate,spikes\n";
+  const auto vec = [&](const std::optional<Eigen::Vector3d>& v) {
+    return v ? fmt::format("{},{},{}", v->x(), v->y(), v->z()) : std::string(",,");
+  };
+  for (const auto& s : r.steps) {
+    f << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},", s.step, s.t_s, s.p_W.x(), s.p_W.y(), s.p_W.z(), s.v_W.x(),
+                     s.v_W.y(), s.v_W.z(), to_string(s.active), s.watchdog ? 1 : 0, vec(s.expert_v_W), vec(s.snn_v_W));
+    if (s.o) {
+      f << fmt::format("{},{},{},{},{},{},", (*s.o)[0], (*s.o)[1], (*s.o)[2], (*s.o)[3], (*s.o)[4], (*s.o)[5]);
+    } else {
+      f << ",,,,,,";
+    }
+    f << (s.visible ? 1 : 0) << "," << (s.rate ? fmt::format("{}", *s.rate) : "") << "," << s.spikes << "\n";
+  }
+}
+
+}  // namespace
+
+int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn::SnnModelConfig& model,
+                   dds::NodeRuntime& rt) {
+  std::vector<std::uint8_t> blob;
+  try {
+    blob = snn::read_file_bytes(o.weights);
+    (void)snn::decode_weights(blob, o.weights.string(), &model);
+  } catch (const std::exception& e) {
+    throw config::ConfigError(fmt::format("--weights: {}", e.what()));
+  }
+  // A version derived from the content: evaluating the same file twice is a duplicate, not a swap.
+  const std::uint32_t crc = snn::crc32_of(blob);
+  const std::uint32_t version = 0x40000000U | (crc & 0x3FFFFFFFU);
+  const SnnWeightsUpdate packet = snn::make_weights_packet(std::move(blob), version, 0, "evaluate " + o.weights.filename().string());
+
+  Runner runner(rt, o);
+  if (const auto missing = runner.connect()) {
+    std::fprintf(stderr, "spikeservo: no %s on DDS domain %d within %.0f s (start them with deploy/up.sh fly-snn "
+                         "--weights W)\n",
+                 missing->c_str(), rt.participant.domain_id, o.connect_timeout_s);
+    return 3;
+  }
+  if (!runner.publish(packet)) {
+    std::fprintf(stderr, "spikeservo: snn_inference did not acknowledge the weights\n");
+    return 3;
+  }
+  std::filesystem::create_directories(o.out / "runs");
+  const EvalConfig cfg;
+  std::vector<EvalRun> runs;
+  std::vector<RunMetrics> metrics;
+  for (std::uint32_t i = 0; i < o.poses && !rt.shutdown->requested(); ++i) {
+    const std::uint64_t seed = derive_seed(o.seed, kSeedStreamEvaluation + static_cast<std::uint64_t>(i) * 1000);
+    const InitialPose pose = sample_initial_pose(seed, world.task);
+    std::string line = fmt::format("pose {}/{} from [{:.2f}, {:.2f}, {:.2f}] m:", i + 1, o.poses, pose.p_W.x(),
+                                   pose.p_W.y(), pose.p_W.z());
+    for (CommandSource c : {CommandSource::Expert, CommandSource::Snn}) {
+      auto run = runner.fly(i, seed, pose, c, version);
+      if (!run) return 3;
+      const RunMetrics m = compute_metrics(*run, world.task.target_W, cfg);
+      line += fmt::format("  {} {} {:.1f} cm", to_string(c), m.outcome, 100 * m.final_error_m);
+      write_csv(o.out / "runs" / fmt::format("pose{:03d}_{}.csv", i, to_string(c)), *run);
+      runs.push_back(std::move(*run));
+      metrics.push_back(m);
+    }
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
+  if (rt.shutdown->requested()) return 3;
+  nlohmann::json summary = summary_json(runs, metrics, cfg);
+  summary["weights"] = o.weights.string();
+  summary["weights_version"] = version;
+  summary["seed"] = o.seed;
+  summary["steps"] = o.steps;
+  summary["target"] = {world.task.target_W.x(), world.task.target_W.y(), world.task.target_W.z()};
+  const std::string md = summary_markdown(summary);
+  const std::string json_text = summary.dump(2) + "\n";
+  snn::write_file_atomic(o.out / "summary.json", {reinterpret_cast<const std::uint8_t*>(json_text.data()), json_text.size()});
+  const std::string md_text = fmt::format("# Evaluation: {} poses x {} steps, seed {}\n\nweights: `{}`\n\n{}", o.poses,
+                                          o.steps, o.seed, o.weights.string(), md);
+  snn::write_file_atomic(o.out / "summary.md", {reinterpret_cast<const std::uint8_t*>(md_text.data()), md_text.size()});
+  std::cout << md << std::flush;
+  return 0;
+}
+
+}  // namespace spikeservo::evaluator
