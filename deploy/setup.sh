@@ -19,6 +19,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # scripts: process control, JSON in shell, network namespaces
   procps psmisc iproute2 python3
+  # the evaluation report's figures
+  python3-matplotlib python3-numpy
 )
 
 missing=()

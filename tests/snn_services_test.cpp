@@ -401,7 +401,7 @@ TEST(SnnServicesTest, TheFlySnnProfileStartsTheSetWithTheWeightsAndSelectsTheSnn
   std::filesystem::remove_all(wdir);
 }
 
-TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndWritesConsistentMetrics) {
+TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDrawsEveryFigure) {
   char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
@@ -441,6 +441,26 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndWritesConsi
   }
   EXPECT_DOUBLE_EQ(s["expert"]["success_rate"].get<double>(), 0.0) << "80 steps are too few to arrive";
   EXPECT_TRUE(std::filesystem::exists(out / "summary.md"));
+
+  // The report: every figure a non-empty PNG, all embedded in one page.
+  const auto rep = services.cli("report " + shell_quote(out.string()), 120s);
+  ASSERT_EQ(rep.exit_code, 0) << rep.out << rep.err;
+  const char* figures[] = {"fig2_trajectory", "fig3_tracking_error", "fig4_position", "fig5_commands",
+                           "fig6_jerk",       "fig7_spike_rate",     "fig8_random_poses"};
+  for (const char* name : figures) {
+    const auto png = bytes_of(out / "figures" / (std::string(name) + ".png"));
+    ASSERT_GT(png.size(), 1000U) << name;
+    EXPECT_EQ(std::string(png.begin() + 1, png.begin() + 4), "PNG") << name;
+  }
+  std::ifstream page_in(out / "report.html");
+  const std::string page((std::istreambuf_iterator<char>(page_in)), std::istreambuf_iterator<char>());
+  std::size_t embedded = 0;
+  for (auto at = page.find("data:image/png;base64,"); at != std::string::npos; at = page.find("data:image/png;base64,", at + 1)) {
+    ++embedded;
+  }
+  EXPECT_EQ(embedded, std::size(figures));
+  EXPECT_THAT(page, HasSubstr("<table>"));
+
   // A corrupt weights file: exit 2 before anything flies.
   const auto bad = services.cli("evaluate --weights /etc/hostname --poses 1 --out " + shell_quote((out / "bad").string()));
   EXPECT_EQ(bad.exit_code, 2) << bad.err;

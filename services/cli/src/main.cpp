@@ -6,6 +6,7 @@
 #include "spikeservo/cli/cli_core.hpp"
 #include "spikeservo/common/initial_pose.hpp"
 #include "spikeservo/common/logging.hpp"
+#include "spikeservo/common/paths.hpp"
 #include "spikeservo/common/service_options.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
@@ -29,6 +30,7 @@
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -51,6 +53,12 @@ constexpr int kExitNotCompleted = 1;
 constexpr int kExitNoAnswer = 3;
 
 std::chrono::milliseconds ms(double seconds) { return std::chrono::milliseconds(static_cast<long long>(seconds * 1e3)); }
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
 
 int no_answer(const std::string& what) {
   std::fprintf(stderr, "spikeservo: %s\n", what.c_str());
@@ -220,6 +228,17 @@ int weights_publish(const SnnWeightsUpdate& packet, const CliConfig& cfg, dds::N
   j["readers"] = writer.matched_count();
   std::cout << j.dump() << std::endl;
   return 0;
+}
+
+// The figures are drawn by deploy/report/report.py with Debian's matplotlib (/usr/bin/python3,
+// not whatever python3 comes first on PATH: that one may lack python3-matplotlib).
+int report(const std::filesystem::path& dir, const std::filesystem::path& train_log) {
+  const auto script = source_dir() / "deploy" / "report" / "report.py";
+  std::string cmd = "/usr/bin/python3 " + shell_quote(script.string()) + " " + shell_quote(dir.string());
+  if (!train_log.empty()) cmd += " --train-log " + shell_quote(train_log.string());
+  const int rc = std::system(cmd.c_str());
+  if (rc == -1) throw std::runtime_error("cannot run /usr/bin/python3");
+  return WIFEXITED(rc) && WEXITSTATUS(rc) == 0 ? 0 : 2;
 }
 
 NodeReport from_wire(const wire::NodeStatus& m) {
@@ -424,6 +443,11 @@ int run(int argc, char** argv) {
   eval_cmd->add_option("--inference-config", eval_inference_config, "snn_inference config whose model the file must fit")
       ->capture_default_str();
 
+  std::filesystem::path report_dir, report_train_log;
+  auto* report_cmd = app.add_subcommand("report", "draw the paper's figures from an evaluation and write DIR/report.html");
+  report_cmd->add_option("dir", report_dir, "the --out directory of spikeservo evaluate")->required();
+  report_cmd->add_option("--train-log", report_train_log, "the learner's train_log.jsonl, for the training curves");
+
   CLI11_PARSE(app, argc, argv);
   init_logging("cli", options.log_level);
   const auto cfg = options.load_config<CliConfig>();
@@ -439,6 +463,7 @@ int run(int argc, char** argv) {
     dds::NodeRuntime rt = dds::make_node_runtime(options);
     return weights_publish(packet, cfg, rt);
   }
+  if (report_cmd->parsed()) return report(report_dir, report_train_log);
   if (eval_cmd->parsed()) {
     const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(eval_inference_config);
     ev.connect_timeout_s = cfg.connect_timeout_s;
