@@ -1,43 +1,61 @@
 #!/usr/bin/env bash
-# The main job, end to end on a fresh Debian 12 machine: install, build, start the services
-# (physics, expert, camera), fly one expert episode over DDS, save the camera's view, print the
-# summary, stop the services.
+# The main job, end to end on a fresh Debian 12 machine: install what is missing, build, train the
+# SNN by imitation of the expert over DDS (camera in the loop), evaluate it against the expert
+# from held-out initial poses, draw the report, stop the services, print the summary.
 #
-#   deploy/run.sh [--seed S] [--steps N] [--run-dir D]
+#   deploy/run.sh [--quick | --smoke] [--episodes N] [--poses N] [--steps N] [--seed S] [--run-dir D]
+#
+#   default   the paper's 1,000-episode curriculum (DAgger beta 0.5 from episode 300), 50 poses x 600 steps (~15 min)
+#   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
+#   --smoke   4 short episodes, 1 pose of 100 steps: checks the whole chain (CI runs it, < 2 min)
+#
+# Leaves D/train/ (checkpoints, train_log.jsonl, service logs) and D/eval/ (runs/, summary.json,
+# summary.md, figures/, report.html). Default D: run/main-<date>-<time>.
 set -euo pipefail
-here=$(dirname "$0")
-seed=1
-steps=600
+here=$(cd "$(dirname "$0")" && pwd)
+episodes=1000 dagger_from=300 poses=50 steps=600 seed=1 mode=full
+learner_extra=()
+dir=
 while [ $# -gt 0 ]; do
   case "$1" in
-    --seed) seed=$2; shift 2 ;;
+    --quick) mode=quick; episodes=150; dagger_from=50; poses=10; shift ;;
+    --smoke) mode=smoke; episodes=4; dagger_from=2; poses=1; steps=100
+             learner_extra=(--set curriculum.start_steps=40 --set curriculum.end_steps=60); shift ;;
+    --episodes) episodes=$2; shift 2 ;;
+    --poses) poses=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
-    --run-dir) export SPIKESERVO_RUN_DIR=$2; shift 2 ;;
-    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
-    *) echo "run.sh: unknown option $1" >&2; exit 2 ;;
+    --seed) seed=$2; shift 2 ;;
+    --run-dir) dir=$2; shift 2 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    *) echo "run.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 source "$here/lib.sh"
+[ -n "$dir" ] || dir=$root/run/main-$(date +%Y%m%d-%H%M%S)
+mkdir -p "$dir"
+dir=$(cd "$dir" && pwd)
+weights=$dir/train/checkpoints/latest.safetensors
 
-say "1/4 setup (installs missing Debian packages)"
+say "1/6 setup (installs missing Debian packages)"
 bash "$here/setup.sh"
-say "2/4 build"
+say "2/6 build"
 bash "$here/build.sh"
-say "3/4 start services"
-trap 'bash "$here/down.sh" >/dev/null' EXIT
-bash "$here/up.sh" physics expert camera
-say "4/4 episode: seed $seed, $steps steps, expert driving"
-summary=$("$build_dir/bin/spikeservo" episode --seed "$seed" --steps "$steps" --source expert --log-level warn)
-echo "$summary"
-mkdir -p "$run_dir"
-"$build_dir/bin/spikeservo" snapshot --out "$run_dir/snapshot.png" --log-level warn >/dev/null &&
-  say "camera view saved to $run_dir/snapshot.png"
-python3 - "$summary" <<'PY'
-import json, sys
-s = json.loads(sys.argv[1])
-print(f"\nepisode {s['episode']}: {s['status']} after {s['steps']} steps")
-print(f"  final position  [{s['final_pos_m'][0]:.3f}, {s['final_pos_m'][1]:.3f}, {s['final_pos_m'][2]:.3f}] m")
-print(f"  final error     {100 * s['final_error_m']:.1f} cm from the target")
-print(f"  deadlines missed {s['missed_deadlines']}, commands rejected {s['rejected_commands']}")
-print(f"  {s['steps_per_s']:.0f} control steps/s over DDS ({s['steps_per_s'] * 0.04:.0f}x real time)")
-PY
+say "3/6 train: $episodes episodes ($mode), DAgger beta 0.5 from episode $dagger_from, camera in the loop"
+bash "$here/train.sh" --run-dir "$dir/train" --episodes "$episodes" --dagger 0.5 -- \
+  --set dagger.start_episode="$dagger_from" --set seed="$seed" "${learner_extra[@]}"
+say "4/6 start physics, camera, expert and snn_inference flying the trained weights"
+trap 'bash "$here/down.sh" --run-dir "$dir/eval" >/dev/null 2>&1 || true' EXIT
+mkdir -p "$dir/eval"
+SPIKESERVO_ARGS_PHYSICS="--set lockstep.await_features=true ${SPIKESERVO_ARGS_PHYSICS:-}" \
+  bash "$here/up.sh" --run-dir "$dir/eval" fly-snn --weights "$weights"
+say "5/6 evaluate: $poses held-out poses x $steps steps, expert and SNN each alone from the same poses"
+"$build_dir/bin/spikeservo" evaluate --weights "$weights" --poses "$poses" --steps "$steps" \
+  --seed $((1000000 + seed)) --out "$dir/eval" --log-level warn > "$dir/eval/summary.txt"
+say "6/6 report"
+"$build_dir/bin/spikeservo" report "$dir/eval" --train-log "$dir/train/train_log.jsonl" >/dev/null
+bash "$here/down.sh" --run-dir "$dir/eval" >/dev/null
+trap - EXIT
+echo
+cat "$dir/eval/summary.md"
+echo
+say "report: $dir/eval/report.html   weights: $weights"

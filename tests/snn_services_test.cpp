@@ -468,5 +468,33 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   std::filesystem::remove_all(wdir);
 }
 
+TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything) {
+  testing::DomainLease lease;
+  char tmpl[] = "/tmp/spikeservo-main-XXXXXX";
+  const std::filesystem::path dir = mkdtemp(tmpl);
+  const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
+                                          std::to_string(getpid()) + " SPIKESERVO_BUILD_DIR=" +
+                                          shell_quote(ServiceSet::build_dir().string()) + " bash " +
+                                          shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) +
+                                          " --smoke --run-dir " + shell_quote(dir.string()),
+                                      180s);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_THAT(r.out, HasSubstr("| success (final error < 0.1 m, no crash) |"));
+  EXPECT_THAT(r.out, HasSubstr("report: " + (dir / "eval" / "report.html").string()));
+  EXPECT_EQ(jsonl(dir / "train" / "train_log.jsonl").size(), 4U);
+  EXPECT_TRUE(std::filesystem::exists(dir / "train" / "checkpoints" / "latest.safetensors"));
+  EXPECT_GT(std::filesystem::file_size(dir / "eval" / "report.html"), 10000U);
+  // Every service it started is gone.
+  for (const auto& sub : {dir / "train", dir / "eval"}) {
+    for (const auto& e : std::filesystem::directory_iterator(sub)) {
+      if (e.path().extension() != ".pid") continue;
+      pid_t pid = -1;
+      std::ifstream(e.path()) >> pid;
+      EXPECT_TRUE(pid <= 0 || kill(pid, 0) != 0) << e.path() << " still running";
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace spikeservo
