@@ -35,23 +35,32 @@ train_dir=$(cd "$train_dir" && pwd)
 run_dir=$train_dir
 export SPIKESERVO_RUN_DIR=$train_dir
 
-cleanup() { bash "$here/down.sh" --run-dir "$train_dir" >/dev/null 2>&1 || true; }
+learner_pid=
+cleanup() {
+  [ -n "$learner_pid" ] && kill -TERM "$learner_pid" 2>/dev/null && wait "$learner_pid" 2>/dev/null
+  bash "$here/down.sh" --run-dir "$train_dir" >/dev/null 2>&1 || true
+}
 trap cleanup EXIT
-trap 'exit 130' INT TERM
+# The learner runs in the background so that a signal reaches this script at once; cleanup then
+# stops the learner (it keeps its last checkpoint) and the services.
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 SPIKESERVO_ARGS_PHYSICS="--set lockstep.await_features=true ${SPIKESERVO_ARGS_PHYSICS:-}" \
   bash "$here/up.sh" --run-dir "$train_dir" physics camera expert snn_inference
 
 say "training (log: $train_dir/snn_learner.log)"
 t0=$(date +%s)
-set +e
-"$build_dir/bin/spikeservo_snn_learner" --run-dir "$train_dir" "${learner_args[@]}" 2>"$train_dir/snn_learner.log"
-rc=$?
-set -e
+"$build_dir/bin/spikeservo_snn_learner" --run-dir "$train_dir" "${learner_args[@]}" 2>"$train_dir/snn_learner.log" &
+learner_pid=$!
+rc=0
+wait "$learner_pid" || rc=$?
+learner_pid=
 if [ $rc -ne 0 ]; then
   echo "--- $train_dir/snn_learner.log (last lines)" >&2
   tail -n 20 "$train_dir/snn_learner.log" >&2
-  die "snn_learner failed (exit $rc)"
+  echo "train.sh: snn_learner failed (exit $rc)" >&2
+  exit "$rc"
 fi
 python3 - "$train_dir/train_log.jsonl" "$(( $(date +%s) - t0 ))" <<'PY'
 import json, sys

@@ -255,7 +255,7 @@ TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMisse
   EXPECT_EQ(kill(physics_pid, 0), 0) << "physics keeps running";
   EXPECT_THAT(services.log("physics"), HasSubstr("watchdog"));
   // Discovery of a new participant is slow while the dead one's lease runs: allow for it.
-  const auto st = services.cli("status --json --set connect_timeout_s=20", 60s);
+  const auto st = services.cli("status --json --set connect_timeout_s=45", 90s);
   EXPECT_EQ(st.exit_code, 0) << st.err;
   EXPECT_THAT(st.out, HasSubstr("\"node\":\"physics\""));
 

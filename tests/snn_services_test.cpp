@@ -49,7 +49,10 @@ nlohmann::json json_line(const CommandResult& r) {
 std::vector<nlohmann::json> jsonl(const std::filesystem::path& p) {
   std::ifstream in(p);
   std::vector<nlohmann::json> out;
-  for (std::string l; std::getline(in, l);) out.push_back(nlohmann::json::parse(l));
+  for (std::string l; std::getline(in, l);) {
+    auto j = nlohmann::json::parse(l, nullptr, false);  // a line being written is skipped
+    if (!j.is_discarded()) out.push_back(std::move(j));
+  }
   return out;
 }
 
@@ -419,8 +422,7 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   ASSERT_EQ(s["runs"].size(), 4U);
   std::map<int, std::vector<nlohmann::json>> by_pose;
   for (const auto& run : s["runs"]) {
-    EXPECT_EQ(run["success"].get<bool>(),
-              run["final_error_m"].get<double>() < 0.10 && run["outcome"] != "crashed" && run["outcome"] != "out_of_bounds")
+    EXPECT_EQ(run["success"].get<bool>(), run["final_error_m"].get<double>() < 0.10 && run["outcome"] == "completed")
         << run.dump();
     EXPECT_EQ(run["missing_samples"], 0);
     by_pose[run["pose"].get<int>()].push_back(run);
@@ -494,6 +496,29 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
     }
   }
   std::filesystem::remove_all(dir);
+}
+
+TEST(SnnServicesTest, ALearnerWhosePhysicsDiesStopsWithAnErrorInsteadOfSkippingTheRestOfTheRun) {
+  ServiceSet services({"physics", "camera", "expert"}, {{"physics", kPhysicsArgs}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  const auto dir = services.run_dir() / "orphan";
+  auto learner = std::async(std::launch::async, [&] {
+    return testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(50, 100, dir), 120s);
+  });
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (std::chrono::steady_clock::now() < deadline && jsonl(dir / "train_log.jsonl").size() < 3) {
+    std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_EQ(kill(services.pid("physics"), SIGKILL), 0);
+  const auto r = learner.get();
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("physics"));
+  EXPECT_THAT(r.err, HasSubstr("--resume"));
+  const auto log = jsonl(dir / "train_log.jsonl");
+  EXPECT_LT(log.size(), 10U) << "it stopped; it did not skip through the remaining plans";
+  for (const auto& l : log) {
+    EXPECT_EQ(l.value("dropped", "").find("skipped"), std::string::npos) << "no plan was given up: " << l.dump();
+  }
 }
 
 }  // namespace

@@ -42,9 +42,10 @@ std::chrono::milliseconds ms(double s) { return std::chrono::milliseconds(static
 
 class Runner {
  public:
-  Runner(dds::NodeRuntime& rt, const EvaluateOptions& o)
+  Runner(dds::NodeRuntime& rt, const EvaluateOptions& o, const TaskConfig& task)
       : rt_(rt),
         o_(o),
+        task_(task),
         participant_(rt.participant),
         requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         weights_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
@@ -92,12 +93,8 @@ class Runner {
     run_ = &run;
     id_ = id_base_ + runs_++;
     finished_.reset();
-    EpisodeRequest r;
-    r.episode_id = id_;
-    r.seed = seed;
-    r.pose = pose;
-    r.num_steps = o_.steps;
-    r.source = c;
+    EpisodeRequest r = seeded_request(id_, seed, o_.steps, task_, c);
+    r.pose = pose;  // the caller's, drawn from the same seed
     requests_.write(msgs::to_msg(r));
     if (!requests_.wait_for_acknowledgments(10s)) spdlog::warn("episode {}: physics did not acknowledge", id_);
     const auto deadline = Clock::now() + 30s + std::chrono::milliseconds(100) * o_.steps;
@@ -108,6 +105,10 @@ class Runner {
     if (!finished_) {
       spdlog::error("episode {} ({} from pose {}): no EpisodeStatus(FINISHED) in time", id_, to_string(c), pose_index);
       return std::nullopt;
+    }
+    if (finished_->outcome == EpisodeOutcome::Rejected) {
+      throw std::runtime_error(fmt::format("physics rejected episode {} ({} from pose {}): {}", id_, to_string(c),
+                                           pose_index, finished_->reason));
     }
     run.status = *finished_;
     const std::uint32_t n = finished_->steps_completed;
@@ -194,6 +195,7 @@ class Runner {
 
   dds::NodeRuntime& rt_;
   const EvaluateOptions& o_;
+  TaskConfig task_;
   dds::Participant participant_;
   dds::Writer<wire::EpisodeRequestPubSubType> requests_;
   dds::Writer<wire::SnnWeightsPubSubType> weights_;
@@ -250,7 +252,7 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
   const std::uint32_t version = 0x40000000U | (crc & 0x3FFFFFFFU);
   const SnnWeightsUpdate packet = snn::make_weights_packet(std::move(blob), version, 0, "evaluate " + o.weights.filename().string());
 
-  Runner runner(rt, o);
+  Runner runner(rt, o, world.task);
   if (const auto missing = runner.connect()) {
     std::fprintf(stderr, "spikeservo: no %s on DDS domain %d within %.0f s (start them with deploy/up.sh fly-snn "
                          "--weights W)\n",

@@ -15,7 +15,7 @@ namespace spikeservo::evaluator {
 struct EvaluateOptions {
   std::filesystem::path weights;  // flown by snn_inference for every SNN run (published to it)
   std::uint32_t poses = 50;
-  std::uint64_t seed = 1000;      // held-out: pose i is drawn from derive_seed(seed, i)
+  std::uint64_t seed = 1000;      // held-out: pose i is drawn from derive_seed(seed, 201 + 1000 i)
   std::uint32_t steps = 600;
   std::filesystem::path out = "eval";
   double connect_timeout_s = 30.0;

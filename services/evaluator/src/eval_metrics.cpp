@@ -26,9 +26,8 @@ RunMetrics compute_metrics(const EvalRun& run, const Eigen::Vector3d& target_W, 
   m.crashed = run.status.outcome == EpisodeOutcome::Crashed;
   m.final_error_W = run.status.final_p_W - target_W;
   m.final_error_m = m.final_error_W.norm();
-  m.success = !m.crashed && run.status.outcome != EpisodeOutcome::OutOfBounds &&
-              run.status.outcome != EpisodeOutcome::SourceLost && run.status.outcome != EpisodeOutcome::Aborted &&
-              m.final_error_m < cfg.success_radius_m;
+  // Flew all its steps (no crash, no exit, no lost source) and ended inside the radius.
+  m.success = run.status.outcome == EpisodeOutcome::Completed && m.final_error_m < cfg.success_radius_m;
 
   double jerk_sum = 0;
   std::size_t jerk_n = 0, visible = 0, with_features = 0, in_band = 0, band_n = 0, rate_n = 0;

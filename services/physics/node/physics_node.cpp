@@ -230,6 +230,13 @@ class PhysicsNode {
     return answer;
   }
 
+  // While waiting for Features after the active source answered: everything else on the
+  // Command topic is for this step from another source (or stale), never for a later step.
+  void discard_commands() {
+    wire::Command m;
+    while (command_reader_.take(m)) ++ignored_;
+  }
+
   void log_rejection(const VelocityCommand& c, const std::string& why) {
     if (++rejected_logged_ <= 10 || rejected_logged_ % 1000 == 0) {
       spdlog::warn("rejected command from {} for step {}: {}{}", to_string(c.source), c.step, why,
@@ -255,7 +262,11 @@ class PhysicsNode {
       Answer answer = Answer::None;
       bool features = false;
       for (;;) {
-        if (answer == Answer::None) answer = take_commands(false, cmd);
+        if (answer == Answer::None) {
+          answer = take_commands(false, cmd);
+        } else {
+          discard_commands();  // the other sources' answers: unread, they would keep waking the wait
+        }
         features = features || features_arrived();
         if ((answer != Answer::None && features) || shutdown_.requested()) break;
         if (!step_ws_.wait_until(deadline) && Clock::now() >= deadline) break;

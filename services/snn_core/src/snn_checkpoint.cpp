@@ -216,6 +216,9 @@ std::vector<std::uint8_t> encode_weights(const SnnModelConfig& model, const SnnP
 
 SnnWeights decode_weights(std::span<const std::uint8_t> bytes, std::string_view source, const SnnModelConfig* expected) {
   const SafetensorsView view = parse(bytes, source);
+  // A file that names another format (a gradient has the same eight tensors) is not weights; a
+  // file that names none (torch's save_file) is read as weights.
+  if (view.metadata.count("format") > 0) require_format(view, kWeightsFormat, source);
   SnnWeights w;
   w.model = resolve_model(view, source, expected, &w.model_from_metadata);
   reject_unexpected(view, names_with_prefix(""), source);

@@ -294,6 +294,18 @@ TEST(SnnCheckpoint, TrainingResumesExactly) {
   EXPECT_THROW((void)decode_training_checkpoint(good_weights()), CheckpointError);
 }
 
+TEST(SnnCheckpoint, AGradientFileIsNotAcceptedAsWeights) {
+  SnnConfig cfg;
+  cfg.model = testing::small_model();
+  const auto grad = encode_gradient(cfg.model, SnnParams<float>::zeros(cfg.model), SnnLoss<float>{});
+  try {
+    (void)decode_weights(grad, "g.safetensors");
+    FAIL() << "a gradient decoded as weights";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a spikeservo-snn-weights file"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SnnCheckpoint, RunStateKeysOutsideTheRunNamespaceAreRefused) {
   SnnConfig cfg;
   cfg.model = testing::small_model();

@@ -16,6 +16,8 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
+
 namespace spikeservo::snn_inference {
 namespace {
 
@@ -57,6 +59,11 @@ class SnnInferenceNode {
       // writer matched a reader and it acknowledged" as "physics has the request".
       drain_weights();
       while (features_reader_.take(features_msg_)) answer();
+      // The detail line is formatted here, at most every status period, not per control step.
+      if (const auto now = std::chrono::steady_clock::now(); now - detail_at_ >= dds::NodeStatusReporter::kPeriod) {
+        detail_at_ = now;
+        update_detail();
+      }
       reporter_.publish_if_due();
     }
     reporter_.set_state(dds::NodeState::Stopping);
@@ -99,7 +106,6 @@ class SnnInferenceNode {
     ++answered_;
     reporter_.set_state(dds::NodeState::Running);
     reporter_.set_progress(f.episode_id, f.step);
-    update_detail();
   }
 
   void update_detail() {
@@ -124,6 +130,7 @@ class SnnInferenceNode {
   wire::Command command_msg_;
   std::uint64_t answered_ = 0;
   std::optional<std::uint32_t> warned_episode_;
+  std::chrono::steady_clock::time_point detail_at_{};
 };
 
 }  // namespace

@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cstdio>
 #include <functional>
+#include <stdexcept>
 #include <vector>
 
 namespace spikeservo::learner {
@@ -152,10 +153,29 @@ class LearnerNode {
     recorder_.begin(id, plan.num_steps);
     current_id_ = id;
     finished_.reset();
+    started_ = false;
+    if (request_writer_.matched_count() == 0) {
+      throw std::runtime_error("physics is gone (no EpisodeRequest reader matched); the last checkpoint is in " +
+                               learner_.checkpoint_dir().string() + " (continue with --resume)");
+    }
     if (!request_writer_.write(msgs::to_msg(plan.request(id))) || !request_writer_.wait_for_acknowledgments(5s)) {
       spdlog::warn("episode {}: physics did not acknowledge the request", id);
     }
     reporter_.set_progress(id, 0);
+    // Physics that does not even start the episode is not a bad episode but a broken set: stop,
+    // rather than skip every remaining plan one timeout at a time.
+    const auto start_deadline = Clock::now() + kStartTimeout;
+    while (!started_ && !finished_ && !shutdown_.requested() && Clock::now() < start_deadline) {
+      ws_.wait_until(std::min(start_deadline, Clock::now() + dds::NodeStatusReporter::kPeriod));
+      drain();
+      reporter_.publish_if_due();
+    }
+    if (shutdown_.requested()) return std::nullopt;
+    if (!started_ && !finished_) {
+      throw std::runtime_error(fmt::format("physics did not start episode {} within {} s; the last checkpoint is in {} "
+                                           "(continue with --resume)",
+                                           id, kStartTimeout.count(), learner_.checkpoint_dir().string()));
+    }
     const double timeout_s = learner_.config().episode_timeout_s > 0 ? learner_.config().episode_timeout_s
                                                                      : 10.0 + 0.5 * plan.num_steps;
     const auto deadline = Clock::now() + ms(timeout_s);
@@ -181,6 +201,7 @@ class LearnerNode {
     wire::EpisodeStatus m;
     while (status_reader_.take(m)) {
       const auto s = msgs::from_msg(m);
+      if (s && s->episode_id == current_id_ && s->event == EpisodeEvent::Started) started_ = true;
       if (s && s->episode_id == current_id_ && s->event == EpisodeEvent::Finished) finished_ = s;
     }
   }
@@ -229,7 +250,9 @@ class LearnerNode {
   EpisodeRecorder recorder_;
   wire::Features features_msg_;
   wire::Command command_msg_;
+  static constexpr std::chrono::seconds kStartTimeout{20};
   std::optional<EpisodeStatus> finished_;
+  bool started_ = false;
   std::uint32_t current_id_ = 0;
   std::uint32_t id_base_ = 1;
   std::uint32_t attempts_ = 0;
