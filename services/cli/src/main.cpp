@@ -2,6 +2,7 @@
 // harness with --in-process). Exit codes: 0 success, 1 episode ended other than completed,
 // 2 bad usage or config, 3 nothing answered in time.
 
+#include "spikeservo/common/duration.hpp"
 #include "spikeservo/cli/cli_config.hpp"
 #include "spikeservo/cli/cli_core.hpp"
 #include "spikeservo/common/initial_pose.hpp"
@@ -52,7 +53,7 @@ constexpr int kExitCompleted = 0;
 constexpr int kExitNotCompleted = 1;
 constexpr int kExitNoAnswer = 3;
 
-std::chrono::milliseconds ms(double seconds) { return std::chrono::milliseconds(static_cast<long long>(seconds * 1e3)); }
+std::chrono::milliseconds ms(double seconds) { return seconds_to_ms(seconds); }
 
 std::string shell_quote(const std::string& s) {
   std::string q = "'";

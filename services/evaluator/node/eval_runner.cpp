@@ -1,5 +1,6 @@
 #include "eval_runner.hpp"
 
+#include "spikeservo/common/duration.hpp"
 #include "spikeservo/common/initial_pose.hpp"
 #include "spikeservo/common/rng.hpp"
 #include "spikeservo/dds/endpoints.hpp"
@@ -38,7 +39,7 @@ using namespace std::chrono_literals;
 // Stream tag of evaluation poses (common/initial_pose.hpp lists the others).
 constexpr std::uint64_t kSeedStreamEvaluation = 201;
 
-std::chrono::milliseconds ms(double s) { return std::chrono::milliseconds(static_cast<long long>(s * 1e3)); }
+std::chrono::milliseconds ms(double seconds) { return seconds_to_ms(seconds); }
 
 class Runner {
  public:

@@ -277,7 +277,9 @@ TEST(SnnInference, BadPacketsAreRejectedWithAClearMessageAndTheOldWeightsKeepFly
 
   SnnWeightsUpdate flipped = packet(4, 5);
   flipped.blob[flipped.blob.size() / 2] ^= 0x10;
+  std::vector<std::string> messages;  // every rejection must be one log line
   OfferResult r = inf.offer(flipped);
+  messages.push_back(r.message);
   EXPECT_EQ(r.outcome, OfferOutcome::Rejected);
   EXPECT_THAT(r.message, HasSubstr("rejected SnnWeights version 5: CRC-32 mismatch"));
 
@@ -286,6 +288,7 @@ TEST(SnnInference, BadPacketsAreRejectedWithAClearMessageAndTheOldWeightsKeepFly
   const SnnWeightsUpdate other_model =
       snn::make_weights_packet(snn::encode_weights(m9, snn::SnnParams<float>::pytorch_default(m9, 1)), 6, 0, "");
   r = inf.offer(other_model);
+  messages.push_back(r.message);
   EXPECT_EQ(r.outcome, OfferOutcome::Rejected);
   EXPECT_THAT(r.message, HasSubstr("rejected SnnWeights version 6"));
   EXPECT_THAT(r.message, HasSubstr("neurons"));
@@ -302,16 +305,19 @@ TEST(SnnInference, BadPacketsAreRejectedWithAClearMessageAndTheOldWeightsKeepFly
       p9);
   const SnnWeightsUpdate wrong_shapes = snn::make_weights_packet(snn::serialize_safetensors(tensors, {}), 7, 0, "");
   r = inf.offer(wrong_shapes);
+  messages.push_back(r.message);
   EXPECT_EQ(r.outcome, OfferOutcome::Rejected);
   EXPECT_THAT(r.message, HasSubstr("rejected SnnWeights version 7"));
   EXPECT_THAT(r.message, HasSubstr("shape"));
 
   SnnWeightsUpdate zero = packet(4, 0);
   r = inf.offer(zero);
+  messages.push_back(r.message);
   EXPECT_EQ(r.outcome, OfferOutcome::Rejected);
   EXPECT_THAT(r.message, HasSubstr("version 0"));
 
-  for (const auto& line : {r.message}) EXPECT_EQ(line.find('\n'), std::string::npos);
+  ASSERT_EQ(messages.size(), 4U);
+  for (const auto& line : messages) EXPECT_EQ(line.find('\n'), std::string::npos) << line;
   EXPECT_FALSE(inf.pending().has_value());
 
   // After a boundary the file weights still fly, exactly as a fresh instance flies them.

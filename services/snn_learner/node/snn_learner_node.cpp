@@ -1,5 +1,6 @@
 #include "snn_learner_node.hpp"
 
+#include "spikeservo/common/duration.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/node_status_reporter.hpp"
@@ -32,7 +33,7 @@ namespace wire = spikeservo::msg;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-std::chrono::milliseconds ms(double seconds) { return std::chrono::milliseconds(static_cast<long long>(seconds * 1e3)); }
+std::chrono::milliseconds ms(double seconds) { return seconds_to_ms(seconds); }
 
 class LearnerNode {
  public:

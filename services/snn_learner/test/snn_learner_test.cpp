@@ -224,9 +224,12 @@ TEST_F(SnnLearnerTest, TrainsEveryCompleteEpisodeAndLogsItsMetrics) {
   EXPECT_TRUE(j.contains("mean_rate"));
   EXPECT_TRUE(std::filesystem::exists(l.checkpoint_dir() / "latest.safetensors"));
   EXPECT_TRUE(std::filesystem::exists(l.checkpoint_dir() / "training_state.safetensors"));
-  // The published packet decodes to exactly the trained weights.
+  // The latest weights file and a published packet both hold exactly the trained weights.
   const auto w = snn::load_weights(l.checkpoint_dir() / "latest.safetensors");
   EXPECT_TRUE(w.params == l.trainer().params());
+  const SnnWeightsUpdate packet = l.announce();  // re-announces the last published version
+  EXPECT_EQ(packet.version, 6U);
+  EXPECT_TRUE(snn::unpack_weights_packet(packet, &l.config().snn.model).params == l.trainer().params());
 }
 
 TEST_F(SnnLearnerTest, AnEpisodeWithAMissingSampleIsRetriedThenSkippedNeverTrained) {
