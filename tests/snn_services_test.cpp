@@ -486,13 +486,20 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
   EXPECT_EQ(jsonl(dir / "train" / "train_log.jsonl").size(), 4U);
   EXPECT_TRUE(std::filesystem::exists(dir / "train" / "checkpoints" / "latest.safetensors"));
   EXPECT_GT(std::filesystem::file_size(dir / "eval" / "report.html"), 10000U);
-  // Every service it started is gone.
-  for (const auto& sub : {dir / "train", dir / "eval"}) {
-    for (const auto& e : std::filesystem::directory_iterator(sub)) {
-      if (e.path().extension() != ".pid") continue;
-      pid_t pid = -1;
-      std::ifstream(e.path()) >> pid;
-      EXPECT_TRUE(pid <= 0 || kill(pid, 0) != 0) << e.path() << " still running";
+  // Every service it started is gone: no process left with this test's domain in its environment
+  // (down.sh deletes the pid files, so those cannot tell).
+  const std::string marker = "SPIKESERVO_DOMAIN=" + std::to_string(lease.id());
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string pid = e.path().filename().string();
+    if (pid.find_first_not_of("0123456789") != std::string::npos || pid == std::to_string(getpid())) continue;
+    std::ifstream env(e.path() / "environ");
+    std::string var;
+    while (std::getline(env, var, '\0')) {
+      if (var != marker) continue;
+      std::ifstream cmd(e.path() / "cmdline");
+      std::string name;
+      std::getline(cmd, name, '\0');
+      EXPECT_EQ(name.find("spikeservo_"), std::string::npos) << "still running: pid " << pid << " " << name;
     }
   }
   std::filesystem::remove_all(dir);

@@ -39,7 +39,6 @@ using namespace std::chrono_literals;
 // Stream tag of evaluation poses (common/initial_pose.hpp lists the others).
 constexpr std::uint64_t kSeedStreamEvaluation = 201;
 
-std::chrono::milliseconds ms(double seconds) { return seconds_to_ms(seconds); }
 
 class Runner {
  public:
@@ -65,7 +64,7 @@ class Runner {
 
   // Everyone the runs need; the message names the first missing one.
   std::optional<std::string> connect() {
-    const auto t = ms(o_.connect_timeout_s);
+    const auto t = seconds_to_ms(o_.connect_timeout_s);
     if (!requests_.wait_for_matched(1, t) || !status_.wait_for_matched(1, t)) return "physics";
     if (!features_.wait_for_matched(1, t)) return "the camera";
     if (!weights_.wait_for_matched(1, t) || !telemetry_.wait_for_matched(1, t)) return "snn_inference";
@@ -113,7 +112,7 @@ class Runner {
     }
     run.status = *finished_;
     const std::uint32_t n = finished_->steps_completed;
-    const auto grace = Clock::now() + ms(o_.sample_grace_s);
+    const auto grace = Clock::now() + seconds_to_ms(o_.sample_grace_s);
     while (!complete(run, n, c) && Clock::now() < grace && !rt_.shutdown->requested()) {
       ws_.wait_until(grace);
       drain();

@@ -33,7 +33,6 @@ namespace wire = spikeservo::msg;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-std::chrono::milliseconds ms(double seconds) { return seconds_to_ms(seconds); }
 
 class LearnerNode {
  public:
@@ -113,7 +112,7 @@ class LearnerNode {
  private:
   // Physics takes the requests, the camera and the expert supply the samples.
   bool connect() {
-    const auto timeout = ms(learner_.config().connect_timeout_s);
+    const auto timeout = seconds_to_ms(learner_.config().connect_timeout_s);
     const auto deadline = Clock::now() + timeout;
     struct Need {
       const char* what;
@@ -179,14 +178,14 @@ class LearnerNode {
     }
     const double timeout_s = learner_.config().episode_timeout_s > 0 ? learner_.config().episode_timeout_s
                                                                      : 10.0 + 0.5 * plan.num_steps;
-    const auto deadline = Clock::now() + ms(timeout_s);
+    const auto deadline = Clock::now() + seconds_to_ms(timeout_s);
     while (!finished_ && !shutdown_.requested() && Clock::now() < deadline) {
       ws_.wait_until(std::min(deadline, Clock::now() + dds::NodeStatusReporter::kPeriod));
       drain();
       reporter_.publish_if_due();
     }
     if (!finished_) return std::nullopt;
-    const auto grace = Clock::now() + ms(learner_.config().sample_grace_s);
+    const auto grace = Clock::now() + seconds_to_ms(learner_.config().sample_grace_s);
     while (!recorder_.complete(finished_->steps_completed) && !shutdown_.requested() && Clock::now() < grace) {
       ws_.wait_until(grace);
       drain();
@@ -222,8 +221,7 @@ class LearnerNode {
         r.trained ? fmt::format("loss {:.4f}  rate {:.3f}  err {:.2f} m", r.loss.total, r.loss.rbar, r.final_error_m)
                   : std::string("episode skipped");
     reporter_.set_progress(r.episode_id, r.steps_completed);
-    const std::string eta = p.steps_done > 0 ? format_duration(p.elapsed_s * p.steps_left / p.steps_done) : "?";
-    reporter_.set_detail(fmt::format("episode {}/{} ETA {} {}", p.done, p.total, eta, extra));
+    reporter_.set_detail(fmt::format("episode {}/{} ETA {} {}", p.done, p.total, format_eta(p), extra));
     reporter_.publish_if_due();
     const auto now = Clock::now();
     if (tty_) {

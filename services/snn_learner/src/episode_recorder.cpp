@@ -80,6 +80,14 @@ std::optional<std::string> EpisodeRecorder::missing(std::uint32_t steps) const {
   return why;
 }
 
+bool EpisodeRecorder::complete(std::uint32_t steps) const {
+  if (steps > num_steps_) return false;
+  const auto all = [steps](const std::vector<std::uint8_t>& have) {
+    return std::all_of(have.begin(), have.begin() + steps, [](std::uint8_t h) { return h != 0; });
+  };
+  return all(have_features_) && all(have_command_);
+}
+
 double EpisodeRecorder::marker_lost_fraction(std::uint32_t steps) const {
   steps = std::min(steps, num_steps_);
   if (steps == 0) return 0.0;

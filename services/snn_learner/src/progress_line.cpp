@@ -15,11 +15,15 @@ std::string format_duration(double seconds) {
   return fmt::format("{}h{:02d}m", s / 3600, (s % 3600) / 60);
 }
 
+std::string format_eta(const Progress& p) {
+  return p.steps_done > 0 ? format_duration(p.elapsed_s * p.steps_left / p.steps_done) : "?";
+}
+
 std::string format_progress(const Progress& p, const std::string& extra, std::size_t width) {
   constexpr int kBar = 20;
   const double f = p.total > 0 ? std::clamp(static_cast<double>(p.done) / p.total, 0.0, 1.0) : 0.0;
   const int filled = static_cast<int>(std::floor(f * kBar));
-  const std::string eta = p.steps_done > 0 ? format_duration(p.elapsed_s * p.steps_left / p.steps_done) : "?";
+  const std::string eta = format_eta(p);
   std::string line = fmt::format("[{}{}] {:>5}/{} {:3.0f}%  {} elapsed  ETA {}", std::string(filled, '#'),
                                  std::string(kBar - filled, '.'), p.done, p.total, 100.0 * f,
                                  format_duration(p.elapsed_s), eta);

@@ -32,7 +32,8 @@ class EpisodeRecorder {
   // Why steps [0, steps) are not all there ("missing Features for 3 steps (first: 17)..."), or
   // nullopt when they are.
   [[nodiscard]] std::optional<std::string> missing(std::uint32_t steps) const;
-  [[nodiscard]] bool complete(std::uint32_t steps) const { return !missing(steps); }
+  // The same check without building the explanation (polled while the last samples arrive).
+  [[nodiscard]] bool complete(std::uint32_t steps) const;
 
   // Columns 0..steps-1 (call after complete(steps)).
   [[nodiscard]] Eigen::Ref<const ObsSeq> observations(std::uint32_t steps) const { return obs_.leftCols(steps); }

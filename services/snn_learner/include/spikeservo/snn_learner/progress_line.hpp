@@ -18,6 +18,8 @@ struct Progress {
 // "[#######.............]  351/1000  35%  2m10s elapsed  ETA 6m02s  <extra>", at most `width`
 // characters.
 std::string format_progress(const Progress& p, const std::string& extra, std::size_t width = 100);
+// "6m02s" from the step-weighted rate so far; "?" before any step is done.
+std::string format_eta(const Progress& p);
 // "6m02s", "1h04m", "12s".
 std::string format_duration(double seconds);
 
