@@ -3,18 +3,22 @@
 # SNN by imitation of the expert over DDS (camera in the loop), evaluate it against the expert
 # from held-out initial poses, draw the report, stop the services, print the summary.
 #
-#   deploy/run.sh [--quick | --smoke] [--episodes N] [--poses N] [--steps N] [--seed S] [--run-dir D]
+#   deploy/run.sh [--quick | --smoke] [--paper] [--episodes N] [--poses N] [--steps N] [--seed S] [--run-dir D]
 #
-#   default   the paper's 1,000-episode curriculum (DAgger beta 0.5 from episode 300), 50 poses x 600 steps (~15 min)
+#   default   the paper's 1,000-episode curriculum with the project's recipe (DAgger beta 0.5 from
+#             episode 300, the leaky output and loss weights of deploy/config): 50 poses x 600 steps (~15 min)
 #   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
 #   --smoke   4 short episodes, 1 pose of 100 steps: checks the whole chain (CI runs it, < 2 min)
+#   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its loss
+#             weights (docs/results.md: it does not stop at the target)
 #
 # Leaves D/train/ (checkpoints, train_log.jsonl, service logs) and D/eval/ (runs/, summary.json,
 # summary.md, figures/, report.html). Default D: run/main-<date>-<time>.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-episodes=1000 dagger_from=300 poses=50 steps=600 seed=1 mode=full
+episodes=1000 dagger_from=300 poses=50 steps=600 seed=1 mode=full paper_model=()
 learner_extra=()
+dagger=0.5
 dir=
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -25,8 +29,18 @@ while [ $# -gt 0 ]; do
     --poses) poses=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
+    --paper) dagger=0
+             # What deploy/config changes from the paper, set back: model keys for the learner,
+             # snn_inference and evaluate alike, loss keys for the learner.
+             for kv in output_decay=0; do
+               paper_model+=("model.$kv")
+             done
+             for kv in rate_penalty=episode rate_high=0.18 jerk_weight=0.02 rate_weight=0.01; do
+               learner_extra+=(--set "snn.training.loss.$kv")
+             done
+             shift ;;
     --run-dir) dir=$2; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "run.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -35,14 +49,23 @@ source "$here/lib.sh"
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd)
 weights=$dir/train/checkpoints/latest.safetensors
+inference_set=() evaluate_set=()
+for kv in ${paper_model[@]+"${paper_model[@]}"}; do
+  learner_extra+=(--set "snn.$kv")
+  inference_set+=("--set $kv")  # up.sh splits these on white space: no value may hold any
+  evaluate_set+=(--inference-set "$kv")
+done
+export SPIKESERVO_ARGS_SNN_INFERENCE="${inference_set[*]} ${SPIKESERVO_ARGS_SNN_INFERENCE:-}"
+recipe="DAgger beta $dagger from episode $dagger_from"
+[ "$dagger" = 0 ] && recipe="the paper's Algorithm 1 (behavioural cloning only)"
 
 say "1/6 setup (installs missing Debian packages)"
 bash "$here/setup.sh"
 say "2/6 build"
 bash "$here/build.sh"
-say "3/6 train: $episodes episodes ($mode), DAgger beta 0.5 from episode $dagger_from, camera in the loop"
-bash "$here/train.sh" --run-dir "$dir/train" --episodes "$episodes" --dagger 0.5 -- \
-  --set dagger.start_episode="$dagger_from" --set seed="$seed" "${learner_extra[@]}"
+say "3/6 train: $episodes episodes ($mode), $recipe, camera in the loop"
+bash "$here/train.sh" --run-dir "$dir/train" --episodes "$episodes" --dagger "$dagger" -- \
+  --set dagger.start_episode="$dagger_from" --set seed="$seed" ${learner_extra[@]+"${learner_extra[@]}"}
 say "4/6 start physics, camera, expert and snn_inference flying the trained weights"
 trap 'bash "$here/down.sh" --run-dir "$dir/eval" >/dev/null 2>&1 || true' EXIT
 mkdir -p "$dir/eval"
@@ -50,7 +73,8 @@ SPIKESERVO_ARGS_PHYSICS="--set lockstep.await_features=true ${SPIKESERVO_ARGS_PH
   bash "$here/up.sh" --run-dir "$dir/eval" fly-snn --weights "$weights"
 say "5/6 evaluate: $poses held-out poses x $steps steps, expert and SNN each alone from the same poses"
 "$build_dir/bin/spikeservo" evaluate --weights "$weights" --poses "$poses" --steps "$steps" \
-  --seed $((1000000 + seed)) --out "$dir/eval" --log-level warn > "$dir/eval/summary.txt"
+  --seed $((1000000 + seed)) --out "$dir/eval" --log-level warn ${evaluate_set[@]+"${evaluate_set[@]}"} \
+  > "$dir/eval/summary.txt"
 say "6/6 report"
 "$build_dir/bin/spikeservo" report "$dir/eval" --train-log "$dir/train/train_log.jsonl" >/dev/null
 bash "$here/down.sh" --run-dir "$dir/eval" >/dev/null

@@ -16,6 +16,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <set>
@@ -409,7 +410,9 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
   ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 2 --out " + shell_quote(weights.string())).exit_code, 0);
-  ServiceSet services({"physics", "camera", "expert", "snn_inference"}, {{"physics", kPhysicsArgs}});
+  // A frame on (nearly) every step, so that the evaluator's choice of frames does not depend on timing.
+  ServiceSet services({"physics", "camera", "expert", "snn_inference"},
+                      {{"physics", kPhysicsArgs}, {"camera", "--set image.max_rate_hz=1000"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   const auto out = services.run_dir() / "eval";
   const auto r = services.cli("evaluate --weights " + shell_quote(weights.string()) + " --poses 2 --steps 80 --seed 9 --out " +
@@ -443,6 +446,31 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   }
   EXPECT_DOUBLE_EQ(s["expert"]["success_rate"].get<double>(), 0.0) << "80 steps are too few to arrive";
   EXPECT_TRUE(std::filesystem::exists(out / "summary.md"));
+  // summary.json judges issue 6's targets; 80 steps never reach step 300, so tracking cannot be met.
+  ASSERT_TRUE(s.contains("targets")) << s.dump();
+  EXPECT_EQ(s["targets"].size(), 8U);
+  EXPECT_FALSE(s["tracking"]["met"].get<bool>());
+  EXPECT_EQ(s["tracking"]["steps_compared"].get<int>(), 0);
+
+  // Camera frames from each controller's run of the first pose only, spread over the run.
+  std::map<std::string, std::vector<int>> frame_steps;
+  for (const auto& e : std::filesystem::directory_iterator(out / "frames")) {
+    const std::string name = e.path().filename().string();
+    EXPECT_EQ(name.rfind("pose000_", 0), 0U) << name;
+    const auto png = bytes_of(e.path());
+    ASSERT_GT(png.size(), 1000U) << name;
+    EXPECT_EQ(std::string(png.begin() + 1, png.begin() + 4), "PNG") << name;
+    frame_steps[name.substr(8, name.find("_step") - 8)].push_back(std::stoi(name.substr(name.find("_step") + 5)));
+  }
+  for (const auto& run : by_pose[0]) {
+    const std::string c = run["controller"].get<std::string>();
+    const int flown = run["steps"].get<int>();  // a random SNN may crash early
+    auto& steps = frame_steps[c];
+    std::sort(steps.begin(), steps.end());
+    ASSERT_GE(steps.size(), std::min<std::size_t>(4, static_cast<std::size_t>(flown))) << c;
+    EXPECT_LE(steps.size(), 8U) << c;
+    EXPECT_GE(steps.back(), flown / 2) << c << ": frames from the whole run, not only its start";
+  }
 
   // The report: every figure a non-empty PNG, all embedded in one page.
   const auto rep = services.cli("report " + shell_quote(out.string()), 120s);
@@ -460,8 +488,11 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   for (auto at = page.find("data:image/png;base64,"); at != std::string::npos; at = page.find("data:image/png;base64,", at + 1)) {
     ++embedded;
   }
-  EXPECT_EQ(embedded, std::size(figures));
+  const std::size_t frames_shown = std::min<std::size_t>(frame_steps["expert"].size(), 4) +
+                                   std::min<std::size_t>(frame_steps["snn"].size(), 4);
+  EXPECT_EQ(embedded, std::size(figures) + frames_shown) << "every figure and up to 4 frames per controller";
   EXPECT_THAT(page, HasSubstr("<table>"));
+  EXPECT_THAT(page, HasSubstr("quality target (issue 6)"));
 
   // A corrupt weights file: exit 2 before anything flies.
   const auto bad = services.cli("evaluate --weights /etc/hostname --poses 1 --out " + shell_quote((out / "bad").string()));
@@ -470,16 +501,22 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   std::filesystem::remove_all(wdir);
 }
 
+// deploy/run.sh with `args` on the lease's domain, into `dir`.
+testing::CommandResult run_main_job(const testing::DomainLease& lease, const std::filesystem::path& dir,
+                                    const std::string& args) {
+  return testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
+                                  std::to_string(getpid()) + " SPIKESERVO_BUILD_DIR=" +
+                                  shell_quote(ServiceSet::build_dir().string()) + " bash " +
+                                  shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) + " " + args +
+                                  " --run-dir " + shell_quote(dir.string()),
+                              180s);
+}
+
 TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything) {
   testing::DomainLease lease;
   char tmpl[] = "/tmp/spikeservo-main-XXXXXX";
   const std::filesystem::path dir = mkdtemp(tmpl);
-  const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
-                                          std::to_string(getpid()) + " SPIKESERVO_BUILD_DIR=" +
-                                          shell_quote(ServiceSet::build_dir().string()) + " bash " +
-                                          shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) +
-                                          " --smoke --run-dir " + shell_quote(dir.string()),
-                                      180s);
+  const auto r = run_main_job(lease, dir, "--smoke");
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("| success (final error < 0.1 m, no crash) |"));
   EXPECT_THAT(r.out, HasSubstr("report: " + (dir / "eval" / "report.html").string()));
@@ -502,6 +539,26 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
       EXPECT_EQ(name.find("spikeservo_"), std::string::npos) << "still running: pid " << pid << " " << name;
     }
   }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenceAndEvaluator) {
+  // --paper sets the model back to the paper's in three processes; had any of them kept
+  // deploy/config's model, snn_inference would refuse the learner's weights or evaluate the file.
+  testing::DomainLease lease;
+  char tmpl[] = "/tmp/spikeservo-paper-XXXXXX";
+  const std::filesystem::path dir = mkdtemp(tmpl);
+  const auto r = run_main_job(lease, dir, "--smoke --paper");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_THAT(r.out, HasSubstr("the paper's Algorithm 1"));
+  const auto w = snn::load_weights(dir / "train" / "checkpoints" / "latest.safetensors");
+  EXPECT_DOUBLE_EQ(w.model.output_decay, 0.0);
+  EXPECT_EQ(w.model.v_max_mps, Eigen::Vector3d(0.35, 0.35, 0.25));
+  for (const auto& l : jsonl(dir / "train" / "train_log.jsonl")) {
+    EXPECT_EQ(l["snn_steps"].get<int>(), 0) << "behavioural cloning only: the expert flies every step";
+  }
+  std::ifstream f(dir / "eval" / "summary.json");
+  EXPECT_EQ(nlohmann::json::parse(f)["snn"]["runs"].get<int>(), 1);
   std::filesystem::remove_all(dir);
 }
 

@@ -25,3 +25,8 @@ model:
   v_reset: 0.0
   surrogate_alpha: 100.0
   v_max_mps: [0.35, 0.35, 0.25]   # readout bound (paper 2.1, eq. 7)
+  # Leaky output: output_stages low-passes y_t = d y_(t-1) + (1 - d) x_t per control step after the
+  # readout. The paper's readout is memoryless (output_decay 0); 0.8 averages the T = 8
+  # spike-count noise over ~5 steps (docs/snn.md, docs/results.md). Learner and snn_inference must agree.
+  output_decay: 0.8
+  output_stages: 1

@@ -33,6 +33,11 @@ snn:
     v_reset: 0
     surrogate_alpha: 100
     v_max_mps: [0.35, 0.35, 0.25]
+    # Leaky output: output_stages low-passes y_t = d y_(t-1) + (1 - d) x_t per control step after the
+    # readout. The paper's readout is memoryless (output_decay 0); 0.8 averages the T = 8
+    # spike-count noise over ~5 steps (docs/snn.md, docs/results.md). Learner and snn_inference must agree.
+    output_decay: 0.8
+    output_stages: 1
   training:
     truncation_steps: 20
     loss:
@@ -40,10 +45,11 @@ snn:
       warmup_fraction: 0.3
       bc_axis_weights: [1, 6, 3]
       rate_low: 0.05
-      rate_high: 0.18
+      rate_high: 0.15       # paper: 0.18; a margin inside the evaluated band [0.05, 0.18]
+      rate_penalty: step    # paper: episode (eq. 12 on the episode mean); step: each step's rate
       bc_weight: 1
-      jerk_weight: 0.02
-      rate_weight: 0.01
+      jerk_weight: 2        # paper: 0.02; the main job's recipe (docs/results.md)
+      rate_weight: 1        # paper: 0.01; the main job's recipe
     optimiser:
       lr: 1.0e-4
       beta1: 0.9

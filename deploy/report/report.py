@@ -3,9 +3,9 @@
 
     report.py EVAL_DIR [--train-log TRAIN_LOG.jsonl]
 
-Reads EVAL_DIR/summary.json and EVAL_DIR/runs/pose<NNN>_<controller>.csv, draws PNGs with
-matplotlib into EVAL_DIR/figures/ and writes EVAL_DIR/report.html, which embeds them (base64),
-so the page is one self-contained file. Uses Debian's python3-matplotlib (deploy/setup.sh).
+Reads EVAL_DIR/summary.json, EVAL_DIR/runs/pose<NNN>_<controller>.csv and the annotated camera
+frames in EVAL_DIR/frames/, draws PNGs with matplotlib into EVAL_DIR/figures/ and writes
+EVAL_DIR/report.html, which embeds them all (base64), so the page is one self-contained file. Uses Debian's python3-matplotlib (deploy/setup.sh).
 """
 import argparse
 import base64
@@ -72,7 +72,7 @@ def fig_trajectory(runs, target, out, pose):
     return save(fig, out, "fig2_trajectory")
 
 
-def fig_error(all_runs, target, out):
+def fig_error(all_runs, target, out, tracking_from_step=None):
     fig, ax = plt.subplots(figsize=(8, 4))
     for c in ("expert", "snn"):
         curves = [np.linalg.norm(np.stack([r["px"], r["py"], r["pz"]], 1) - target, axis=1) for r in all_runs[c]]
@@ -87,6 +87,9 @@ def fig_error(all_runs, target, out):
         ax.plot(t, mean, color=COLOURS[c], label=f"{c}: mean over {len(curves)} poses")
         ax.fill_between(t, np.nanpercentile(m, 5, axis=0), np.nanpercentile(m, 95, axis=0), color=COLOURS[c], alpha=0.15)
     ax.axhline(0.10, color="k", ls=":", label="success radius 0.10 m")
+    if tracking_from_step is not None:
+        ax.axvline(tracking_from_step * DT_S, color="grey", ls="--", lw=1,
+                   label=f"tracking target judged from step {tracking_from_step}")
     ax.set_xlabel("t [s]"), ax.set_ylabel("‖p − p*‖ [m]"), ax.set_yscale("log"), ax.grid(alpha=0.3), ax.legend()
     ax.set_title("Fig. 3: tracking error, expert vs SNN (band: 5–95 %)")
     return save(fig, out, "fig3_tracking_error")
@@ -175,16 +178,43 @@ def fig_training(log_path, out):
 
 
 def table_html(md):
-    lines = [l for l in md.strip().splitlines() if l.startswith("|")]
-    out = ["<table>"]
-    for i, l in enumerate(lines):
-        if i == 1:
-            continue  # the |---| rule
-        cells = [html.escape(c.strip().replace("\\|", "|")) for c in l.strip("|").split("|")]
-        tag = "th" if i == 0 else "td"
-        out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
-    out.append("</table>")
+    """Every markdown table in md (runs of lines starting with '|') as an HTML table."""
+    tables, current = [], []
+    for line in md.strip().splitlines() + [""]:
+        if line.startswith("|"):
+            current.append(line)
+        elif current:
+            tables.append(current)
+            current = []
+    out = []
+    for lines in tables:
+        out.append("<table>")
+        for i, l in enumerate(lines):
+            if i == 1:
+                continue  # the |---| rule
+            cells = [html.escape(c.strip().replace("\\|", "|").replace("**", "")) for c in l.strip("|").split("|")]
+            tag = "th" if i == 0 else "td"
+            out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
+        out.append("</table>")
     return "\n".join(out)
+
+
+def camera_frames(eval_dir, per_controller=4):
+    """Up to per_controller annotated frames of each controller's run, evenly spread over the run."""
+    chosen = []
+    for c in ("expert", "snn"):
+        frames = sorted((eval_dir / "frames").glob(f"pose*_{c}_step*.png"))
+        if len(frames) > per_controller:
+            idx = np.linspace(0, len(frames) - 1, per_controller).round().astype(int)
+            frames = [frames[i] for i in idx]
+        chosen += frames
+    return chosen
+
+
+def embed(path, width=None):
+    style = f' style="width:{width}"' if width else ""
+    return (f'<figure{style}><img src="data:image/png;base64,{base64.b64encode(path.read_bytes()).decode()}" '
+            f'alt="{path.stem}"><figcaption>{path.stem}</figcaption></figure>')
 
 
 def main():
@@ -209,7 +239,7 @@ def main():
     one = {c: all_runs[c][pose] for c in all_runs if len(all_runs[c]) > pose}
     out = a.eval_dir / "figures"
     out.mkdir(exist_ok=True)
-    figures = [fig_trajectory(one, target, out, pose), fig_error(all_runs, target, out), fig_axes(one, target, out, pose),
+    figures = [fig_trajectory(one, target, out, pose), fig_error(all_runs, target, out, summary.get("tracking", {}).get("from_step")), fig_axes(one, target, out, pose),
                fig_commands(one, out, pose), fig_jerk(one, out, pose), fig_rate(one, band, out, pose),
                fig_random_poses(all_runs, target, out)]
     if a.train_log and a.train_log.exists():
@@ -218,23 +248,28 @@ def main():
             figures.append(f)
     md_path = a.eval_dir / "summary.md"
     table = table_html(md_path.read_text()) if md_path.exists() else ""
-    imgs = "\n".join(
-        f'<figure><img src="data:image/png;base64,{base64.b64encode(p.read_bytes()).decode()}" alt="{p.stem}">'
-        f"<figcaption>{p.stem}</figcaption></figure>" for p in figures)
+    imgs = "\n".join(embed(p) for p in figures)
+    frames = camera_frames(a.eval_dir)
+    frames_html = ("<h2>Onboard camera, pose 0 (red: the ArUco detection, green: its top-left corner, "
+                   "cross: the image centre)</h2>\n<div class=frames>" + "\n".join(embed(p, "24%") for p in frames)
+                   + "</div>") if frames else "<p>No camera frames were recorded (evaluate --frames 0).</p>"
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>spikeservo evaluation</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}} table{{border-collapse:collapse}}
-td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} img{{max-width:100%}}</style></head>
+td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} table{{margin-bottom:1em}} img{{max-width:100%}}
+.frames{{display:flex;flex-wrap:wrap;gap:4px}} .frames figure{{margin:0}}</style></head>
 <body><h1>spikeservo: SNN against the expert</h1>
 <p>{len(all_runs['snn'])} poses × {summary['steps']} steps, seed {summary['seed']}, weights
 <code>{html.escape(str(summary.get('weights', '')))}</code>. Success: final error &lt; {summary['success_radius_m']} m
 and no crash. Energies per operation: {html.escape(summary['energy_pj']['source'])}.</p>
 {table}
 {imgs}
+{frames_html}
 </body></html>
 """
     (a.eval_dir / "report.html").write_text(page)
-    print(json.dumps({"report": str(a.eval_dir / "report.html"), "figures": [str(p) for p in figures]}))
+    print(json.dumps({"report": str(a.eval_dir / "report.html"), "figures": [str(p) for p in figures],
+                      "frames": [str(p) for p in frames]}))
 
 
 if __name__ == "__main__":

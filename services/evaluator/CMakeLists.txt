@@ -9,6 +9,7 @@ spikeservo_unit_test(evaluator_core_test
   DEPS spikeservo_evaluator_core)
 
 spikeservo_library(spikeservo_evaluator_node
-  SOURCES node/eval_runner.cpp
-  PUBLIC_DEPS spikeservo_evaluator_core spikeservo_dds spikeservo_msg_adapters spikeservo_snn_core)
+  SOURCES node/eval_runner.cpp node/camera_image_frame.cpp
+  PUBLIC_DEPS spikeservo_evaluator_core spikeservo_dds spikeservo_msg_adapters spikeservo_snn_core spikeservo_camera_core
+              opencv_imgcodecs)
 target_include_directories(spikeservo_evaluator_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -13,6 +13,7 @@
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
+#include "node/camera_image_frame.hpp"
 #include "node/eval_runner.hpp"
 #include "spikeservo/expert/expert_config.hpp"
 #include "spikeservo/harness/in_process_harness.hpp"
@@ -40,7 +41,9 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <string>
 #include <thread>
+#include <vector>
 
 namespace spikeservo::cli {
 namespace {
@@ -188,12 +191,13 @@ struct WeightsPublishArgs {
   std::uint32_t version = 1;
   std::string note;  // default: the file name
   std::filesystem::path inference_config;
+  std::vector<std::string> inference_overrides;  // --inference-set, as snn_inference's --set
 };
 
 // Loads and checks a weights file against the model snn_inference expects. Before any DDS entity:
 // a bad file is one line on stderr and exit 2, and nothing is published.
 SnnWeightsUpdate weights_packet(const WeightsPublishArgs& a) {
-  const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(a.inference_config);
+  const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(a.inference_config, a.inference_overrides);
   snn::SnnWeights w;
   try {
     w = snn::load_weights(a.file, &inference.model);
@@ -348,23 +352,7 @@ int snapshot(const SnapshotArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) 
                                  "with image.max_rate_hz > 0?)",
                                  rt.participant.domain_id, cfg.connect_timeout_s));
   }
-  if (m.encoding().to_string() != "mono8" || m.data().size() != static_cast<std::size_t>(m.row_stride()) * m.height() ||
-      m.row_stride() < m.width()) {
-    throw std::runtime_error("camera image is malformed (" + m.encoding().to_string() + ")");
-  }
-  const cv::Mat grey(m.height(), m.width(), CV_8UC1, m.data().data(), m.row_stride());
-  cv::Mat out;
-  cv::cvtColor(grey, out, cv::COLOR_GRAY2BGR);
-  const auto& c = m.corners_px();
-  std::string label = fmt::format("episode {} step {}: marker {}", m.episode_id(), m.step(), m.visible() ? "seen" : "lost");
-  if (m.visible()) {
-    std::vector<cv::Point> quad;
-    for (int i = 0; i < 4; ++i) quad.emplace_back(cvRound(c[2 * i]), cvRound(c[2 * i + 1]));
-    cv::polylines(out, quad, true, cv::Scalar(0, 0, 255), 2, cv::LINE_AA);
-    cv::circle(out, quad[0], 4, cv::Scalar(0, 255, 0), -1, cv::LINE_AA);  // top-left corner
-  }
-  cv::drawMarker(out, cv::Point(out.cols / 2, out.rows / 2), cv::Scalar(255, 128, 0), cv::MARKER_CROSS, 16, 1);
-  cv::putText(out, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
+  const cv::Mat out = evaluator::annotated_camera_image(m);
   if (!cv::imwrite(a.out.string(), out)) throw std::runtime_error("cannot write " + a.out.string());
   nlohmann::ordered_json j;
   j["out"] = a.out.string();
@@ -431,6 +419,8 @@ int run(int argc, char** argv) {
   publish_cmd->add_option("--note", wp.note, "free text sent with the weights (default: the file name)");
   publish_cmd->add_option("--inference-config", wp.inference_config, "snn_inference config whose model the file must fit")
       ->capture_default_str();
+  publish_cmd->add_option("--inference-set", wp.inference_overrides,
+                          "override a key of that config, as snn_inference was started (--set model.output_decay=0)");
 
   evaluator::EvaluateOptions ev;
   std::filesystem::path eval_inference_config = config_dir() / "snn_inference.yaml";
@@ -440,9 +430,14 @@ int run(int argc, char** argv) {
   eval_cmd->add_option("--poses", ev.poses, "initial poses")->capture_default_str()->check(CLI::Range(1U, 100000U));
   eval_cmd->add_option("--seed", ev.seed, "seed of the held-out poses")->capture_default_str();
   eval_cmd->add_option("--steps", ev.steps, "control steps per run")->capture_default_str()->check(CLI::Range(3U, 100000U));
-  eval_cmd->add_option("--out", ev.out, "output directory (runs/, summary.json, summary.md)")->capture_default_str();
+  eval_cmd->add_option("--out", ev.out, "output directory (runs/, frames/, summary.json, summary.md)")->capture_default_str();
+  eval_cmd->add_option("--frames", ev.frames_per_run, "camera frames kept from each run of the first pose (frames/)")
+      ->capture_default_str();
   eval_cmd->add_option("--inference-config", eval_inference_config, "snn_inference config whose model the file must fit")
       ->capture_default_str();
+  std::vector<std::string> eval_inference_overrides;
+  eval_cmd->add_option("--inference-set", eval_inference_overrides,
+                       "override a key of that config, as snn_inference was started (--set model.output_decay=0)");
 
   std::filesystem::path report_dir, report_train_log;
   auto* report_cmd = app.add_subcommand("report", "draw the paper's figures from an evaluation and write DIR/report.html");
@@ -466,7 +461,8 @@ int run(int argc, char** argv) {
   }
   if (report_cmd->parsed()) return report(report_dir, report_train_log);
   if (eval_cmd->parsed()) {
-    const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(eval_inference_config);
+    const auto inference =
+        config::load_file<snn_inference::SnnInferenceConfig>(eval_inference_config, eval_inference_overrides);
     ev.connect_timeout_s = cfg.connect_timeout_s;
     dds::NodeRuntime rt = dds::make_node_runtime(options);
     return evaluator::run_evaluation(ev, world, inference.model, rt);

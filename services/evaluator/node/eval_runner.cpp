@@ -1,5 +1,7 @@
 #include "eval_runner.hpp"
 
+#include "camera_image_frame.hpp"
+
 #include "spikeservo/common/duration.hpp"
 #include "spikeservo/common/initial_pose.hpp"
 #include "spikeservo/common/rng.hpp"
@@ -13,6 +15,8 @@
 #include "spikeservo/snn/snn_weights_packet.hpp"
 
 #include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
+#include <spikeservo/msg/CameraImagePubSubTypes.h>
 #include <spikeservo/msg/CommandPubSubTypes.h>
 #include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
@@ -53,12 +57,14 @@ class Runner {
         features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
         commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
         telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
-        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents) {
+        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
+        images_(participant_, std::string(dds::topics::kCameraImage), dds::qos::kLatched) {
     ws_.attach(states_.data_condition())
         .attach(features_.data_condition())
         .attach(commands_.data_condition())
         .attach(telemetry_.data_condition())
         .attach(status_.data_condition())
+        .attach(images_.data_condition())
         .attach(rt.shutdown->guard());
   }
 
@@ -91,6 +97,7 @@ class Runner {
     for (std::uint32_t k = 0; k < o_.steps; ++k) run.steps[k].step = k;
     have_state_.assign(o_.steps, 0);
     run_ = &run;
+    frames_.clear();
     id_ = id_base_ + runs_++;
     finished_.reset();
     EpisodeRequest r = seeded_request(id_, seed, o_.steps, task_, c);
@@ -118,6 +125,7 @@ class Runner {
       drain();
     }
     run_ = nullptr;
+    save_frames(run);
     run.steps.resize(n);
     if (!complete(run, n, c)) {
       spdlog::error("episode {} ({} from pose {}): samples missing after {:.1f} s", id_, to_string(c), pose_index,
@@ -143,6 +151,33 @@ class Runner {
       if (c == CommandSource::Snn && (!s.snn_v_W || !s.rate)) return false;
     }
     return true;
+  }
+
+  // Written after the run: encoding PNGs while it flies would delay reading the lockstep topics.
+  void save_frames(const EvalRun& run) {
+    if (frames_.empty()) return;
+    const auto dir = o_.out / "frames";
+    std::filesystem::create_directories(dir);
+    for (const auto& [step, image] : frames_) {
+      const auto path = dir / fmt::format("pose{:03d}_{}_step{:04d}.png", run.pose_index, to_string(run.controller), step);
+      if (!cv::imwrite(path.string(), image)) spdlog::warn("cannot write {}", path.string());
+    }
+    frames_.clear();
+  }
+
+  // Frames spread over the run: the j-th kept frame is the first at or after step j * steps / N.
+  void keep_frame() {
+    if (run_ == nullptr || image_msg_.episode_id() != id_ || run_->pose_index != 0 ||
+        frames_.size() >= o_.frames_per_run) {
+      return;
+    }
+    const auto wanted = static_cast<std::uint32_t>(static_cast<std::uint64_t>(frames_.size()) * o_.steps / o_.frames_per_run);
+    if (image_msg_.step() < wanted || (!frames_.empty() && image_msg_.step() <= frames_.back().first)) return;
+    try {
+      frames_.emplace_back(image_msg_.step(), annotated_camera_image(image_msg_));
+    } catch (const std::exception& e) {
+      spdlog::warn("episode {}: {}", id_, e.what());
+    }
   }
 
   EvalStep* at(std::uint32_t episode, std::uint32_t step) {
@@ -186,6 +221,7 @@ class Runner {
         e->weights_version = t.weights_version;
       }
     }
+    while (images_.take(image_msg_)) keep_frame();
     wire::EpisodeStatus m;
     while (status_.take(m)) {
       const auto s = msgs::from_msg(m);
@@ -204,11 +240,14 @@ class Runner {
   dds::Reader<wire::CommandPubSubType> commands_;
   dds::Reader<wire::SnnTelemetryPubSubType> telemetry_;
   dds::Reader<wire::EpisodeStatusPubSubType> status_;
+  dds::Reader<wire::CameraImagePubSubType> images_;
   dds::WaitSet ws_;
   wire::State state_msg_;
   wire::Features features_msg_;
   wire::Command command_msg_;
   wire::SnnTelemetry telemetry_msg_;
+  wire::CameraImage image_msg_;
+  std::vector<std::pair<std::uint32_t, cv::Mat>> frames_;  // (step, annotated frame) of the current run
   EvalRun* run_ = nullptr;
   std::vector<std::uint8_t> have_state_;
   std::optional<EpisodeStatus> finished_;
@@ -264,7 +303,11 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
     return 3;
   }
   std::filesystem::create_directories(o.out / "runs");
-  const EvalConfig cfg;
+  EvalConfig cfg;
+  cfg.network.proj_hidden = model.proj_hidden;
+  cfg.network.neurons = model.neurons;
+  cfg.network.internal_steps = model.internal_steps;
+  cfg.network.leaky_stages = model.output_decay > 0.0 ? model.output_stages : 0;
   std::vector<EvalRun> runs;
   std::vector<RunMetrics> metrics;
   for (std::uint32_t i = 0; i < o.poses && !rt.shutdown->requested(); ++i) {

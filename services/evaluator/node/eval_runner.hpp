@@ -20,6 +20,9 @@ struct EvaluateOptions {
   std::filesystem::path out = "eval";
   double connect_timeout_s = 30.0;
   double sample_grace_s = 5.0;    // after FINISHED, for the camera's and the SNN's last samples
+  // CameraImage samples (rate-limited by the camera) kept from each controller's run of the first
+  // pose, annotated, as out/frames/pose000_<controller>_step<k>.png for the report; 0 = none.
+  std::uint32_t frames_per_run = 8;
 };
 
 // Checks the weights file first (a bad one: config error, exit 2, nothing flown). Returns 0 when

@@ -77,8 +77,9 @@ RunMetrics compute_metrics(const EvalRun& run, const Eigen::Vector3d& target_W, 
     const double spikes = spikes_sum / static_cast<double>(rate_n);
     m.sops_per_step = spikes * n.cmd;
     const double lif = static_cast<double>(n.neurons) * n.internal_steps;
+    const double snn_macs = dense_macs + n.leaky_stages * n.cmd;
     m.snn_energy_nj_per_step =
-        (dense_macs * cfg.energy.mac_pj + *m.sops_per_step * cfg.energy.accumulate_pj + lif * cfg.energy.lif_update_pj) *
+        (snn_macs * cfg.energy.mac_pj + *m.sops_per_step * cfg.energy.accumulate_pj + lif * cfg.energy.lif_update_pj) *
         1e-3;
   }
   return m;
@@ -103,6 +104,99 @@ Stat stat_of(std::vector<double> v) {
   s.p95 = quantile(0.95);
   return s;
 }
+
+std::vector<double> mean_error_curve(const std::vector<EvalRun>& runs, const std::vector<RunMetrics>& metrics,
+                                     CommandSource controller) {
+  std::vector<double> sum;
+  std::vector<std::size_t> count;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (runs[i].controller != controller) continue;
+    const auto& e = metrics[i].error_m;
+    if (e.size() > sum.size()) {
+      sum.resize(e.size(), 0.0);
+      count.resize(e.size(), 0);
+    }
+    for (std::size_t k = 0; k < e.size(); ++k) {
+      sum[k] += e[k];
+      ++count[k];
+    }
+  }
+  for (std::size_t k = 0; k < sum.size(); ++k) sum[k] /= static_cast<double>(count[k]);
+  return sum;
+}
+
+namespace {
+
+// SNN against expert mean error curves from `from_step` on: the worst ratio and where.
+nlohmann::json tracking_json(const std::vector<double>& expert, const std::vector<double>& snn, const QualityTargets& q) {
+  const std::size_t from = q.tracking_from_step, end = std::min(expert.size(), snn.size());
+  nlohmann::json t{{"from_step", from}, {"ratio_target", q.tracking_ratio}};
+  if (end <= from) {
+    t["steps_compared"] = 0;
+    t["met"] = false;
+    return t;
+  }
+  double worst = 0;
+  std::size_t worst_k = from, within = 0;
+  for (std::size_t k = from; k < end; ++k) {
+    // A floor of 1 mm keeps an expert sitting exactly on the target from making any ratio infinite.
+    const double r = snn[k] / std::max(expert[k], 1e-3);
+    within += r <= q.tracking_ratio ? 1 : 0;
+    if (r > worst) worst = r, worst_k = k;
+  }
+  t["steps_compared"] = end - from;
+  t["max_ratio"] = worst;
+  t["max_ratio_step"] = worst_k;
+  t["steps_within_fraction"] = static_cast<double>(within) / static_cast<double>(end - from);
+  t["snn_mean_error_m_at_from"] = snn[from];
+  t["expert_mean_error_m_at_from"] = expert[from];
+  t["met"] = within == end - from;
+  return t;
+}
+
+nlohmann::json target_json(std::string name, std::string required, std::string reached, bool met) {
+  return {{"target", std::move(name)}, {"required", std::move(required)}, {"reached", std::move(reached)}, {"met", met}};
+}
+
+// Issue 6's targets, each judged from the aggregates.
+nlohmann::json targets_json(const nlohmann::json& ex, const nlohmann::json& sn, const nlohmann::json& tracking,
+                            const QualityTargets& q) {
+  nlohmann::json out = nlohmann::json::array();
+  const double s_snn = sn["success_rate"].get<double>(), s_ex = ex["success_rate"].get<double>();
+  out.push_back(target_json("SNN success", fmt::format(">= {:.0f} %", 100 * q.min_snn_success),
+                            fmt::format("{:.0f} %", 100 * s_snn), s_snn >= q.min_snn_success));
+  out.push_back(target_json("expert success", fmt::format(">= {:.0f} %", 100 * q.min_expert_success),
+                            fmt::format("{:.0f} %", 100 * s_ex), s_ex >= q.min_expert_success));
+  for (const char* axis : {"x", "y", "z"}) {
+    const double e = ex["final_error_abs_m"][axis]["median"].get<double>();
+    const double s = sn["final_error_abs_m"][axis]["median"].get<double>();
+    const double bound = q.axis_error_ratio * e + q.axis_error_slack_m;
+    out.push_back(target_json(fmt::format("median final |error| {}", axis),
+                              fmt::format("<= {:.3g} cm ({:g} x expert {:.3g} cm + {:g} cm)", 100 * bound,
+                                          q.axis_error_ratio, 100 * e, 100 * q.axis_error_slack_m),
+                              fmt::format("{:.3g} cm", 100 * s), s <= bound));
+  }
+  out.push_back(target_json(
+      fmt::format("mean error curve from step {}", q.tracking_from_step),
+      fmt::format("<= {:g} x expert's at every step", q.tracking_ratio),
+      tracking.value("steps_compared", 0) > 0
+          ? fmt::format("worst {:.2f} x at step {} ({:.0f} % of steps within)", tracking["max_ratio"].get<double>(),
+                        tracking["max_ratio_step"].get<std::size_t>(),
+                        100 * tracking["steps_within_fraction"].get<double>())
+          : std::string("no step to compare"),
+      tracking["met"].get<bool>()));
+  const double band = sn.contains("rate_in_band_fraction") ? sn["rate_in_band_fraction"]["mean"].get<double>() : 0.0;
+  out.push_back(target_json("steps with the spike rate in the band", fmt::format(">= {:.0f} %", 100 * q.min_rate_in_band),
+                            fmt::format("{:.1f} %", 100 * band), band >= q.min_rate_in_band));
+  const double j_ex = ex["jerk_mean_mps"]["mean"].get<double>(), j_sn = sn["jerk_mean_mps"]["mean"].get<double>();
+  out.push_back(target_json("mean command jerk",
+                            fmt::format("<= {:.3g} m/s ({:g} x expert {:.3g})", q.jerk_ratio * j_ex, q.jerk_ratio, j_ex),
+                            fmt::format("{:.3g} m/s ({:.1f} x expert)", j_sn, j_sn / std::max(j_ex, 1e-12)),
+                            j_sn <= q.jerk_ratio * j_ex));
+  return out;
+}
+
+}  // namespace
 
 nlohmann::json summary_json(const std::vector<EvalRun>& runs, const std::vector<RunMetrics>& metrics,
                             const EvalConfig& cfg) {
@@ -175,6 +269,12 @@ nlohmann::json summary_json(const std::vector<EvalRun>& runs, const std::vector<
                        {"missing_samples", m.missing_samples}});
   }
   out["runs"] = per_run;
+  if (out.contains("expert") && out.contains("snn")) {
+    const auto ex = mean_error_curve(runs, metrics, CommandSource::Expert);
+    const auto sn = mean_error_curve(runs, metrics, CommandSource::Snn);
+    out["tracking"] = tracking_json(ex, sn, cfg.targets);
+    out["targets"] = targets_json(out["expert"], out["snn"], out["tracking"], cfg.targets);
+  }
   return out;
 }
 
@@ -217,6 +317,19 @@ std::string summary_markdown(const nlohmann::json& s) {
                              j["ann_energy_nj_per_step"].get<double>())
                : std::string("—");
   });
+  if (s.contains("targets")) {
+    md += "\n| quality target (issue 6) | required | reached | met |\n|---|---|---|---|\n";
+    // A '|' inside a cell (|error|) would end it.
+    const auto cell_text = [](const nlohmann::json& j) {
+      std::string out;
+      for (const char ch : j.get<std::string>()) out += ch == '|' ? std::string("\\|") : std::string(1, ch);
+      return out;
+    };
+    for (const auto& t : s["targets"]) {
+      md += fmt::format("| {} | {} | {} | {} |\n", cell_text(t["target"]), cell_text(t["required"]),
+                        cell_text(t["reached"]), t["met"].get<bool>() ? "yes" : "**no**");
+    }
+  }
   return md;
 }
 

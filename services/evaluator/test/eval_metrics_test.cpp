@@ -3,6 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <map>
+#include <string>
+
 namespace spikeservo::evaluator {
 namespace {
 
@@ -59,6 +62,12 @@ TEST(EvalMetrics, ScoresAnApproachErrorTimeJerkRateAndMarkerLoss) {
   EXPECT_NEAR(*m.snn_energy_nj_per_step, (8576 * 4.6 + 300 * 0.9 + 1024 * 9.2) * 1e-3, 1e-9);
   EXPECT_NEAR(m.ann_energy_nj_per_step, 8960 * 4.6e-3, 1e-9);
   EXPECT_EQ(m.missing_samples, 0U);
+  EvalConfig leaky = cfg;
+  leaky.network.leaky_stages = 2;
+  EXPECT_NEAR(*compute_metrics(approach(CommandSource::Snn, 150, 0.05), kTarget, leaky).snn_energy_nj_per_step -
+                  *m.snn_energy_nj_per_step,
+              6 * 4.6e-3, 1e-9)
+      << "two leaky output stages: 6 more MACs per step";
 }
 
 TEST(EvalMetrics, FailureIsAFinalErrorBeyondTheRadiusOrACrash) {
@@ -104,6 +113,59 @@ TEST(EvalMetrics, TheSummaryAgreesWithEveryRunAndTabulatesBothControllers) {
   EXPECT_THAT(md, HasSubstr("| success (final error < 0.1 m, no crash) | 100 % | 50 % |"));
   EXPECT_THAT(md, HasSubstr("| mean hidden spike rate | — |"));
   EXPECT_THAT(md, HasSubstr("nJ"));
+}
+
+// The verdicts of summary.json's "targets", by name.
+std::map<std::string, bool> verdicts(const nlohmann::json& s) {
+  std::map<std::string, bool> v;
+  for (const auto& t : s["targets"]) v[t["target"].get<std::string>()] = t["met"].get<bool>();
+  return v;
+}
+
+TEST(EvalMetrics, TrackingComparesTheMeanErrorCurvesFromStep300AndEachTargetIsJudged) {
+  const EvalConfig cfg;
+  auto summarise = [&](double snn_stop_short_m) {
+    std::vector<EvalRun> runs{approach(CommandSource::Expert, 400, 0.02), approach(CommandSource::Snn, 400, snn_stop_short_m)};
+    std::vector<RunMetrics> metrics;
+    for (const auto& r : runs) metrics.push_back(compute_metrics(r, kTarget, cfg));
+    return summary_json(runs, metrics, cfg);
+  };
+  const auto close = summarise(0.025);  // 1.25 x the expert's error after step 300
+  EXPECT_TRUE(close["tracking"]["met"].get<bool>()) << close["tracking"].dump();
+  EXPECT_NEAR(close["tracking"]["max_ratio"].get<double>(), 1.25, 1e-9);
+  EXPECT_EQ(close["tracking"]["steps_compared"].get<int>(), 100);
+  auto v = verdicts(close);
+  EXPECT_TRUE(v.at("SNN success"));
+  EXPECT_TRUE(v.at("expert success"));
+  EXPECT_TRUE(v.at("median final |error| x")) << "2.5 cm <= 2 x 2 cm + 2 cm";
+  EXPECT_TRUE(v.at("mean command jerk")) << "the same commands: 1 x the expert's";
+  EXPECT_FALSE(v.at("steps with the spike rate in the band")) << "half the steps are out of the band";
+
+  const auto lagging = summarise(0.07);  // 3.5 x, and beyond 2 x 2 cm + 2 cm
+  EXPECT_FALSE(lagging["tracking"]["met"].get<bool>());
+  EXPECT_NEAR(lagging["tracking"]["max_ratio"].get<double>(), 3.5, 1e-9);
+  EXPECT_DOUBLE_EQ(lagging["tracking"]["steps_within_fraction"].get<double>(), 0.0);
+  v = verdicts(lagging);
+  EXPECT_FALSE(v.at("mean error curve from step 300"));
+  EXPECT_FALSE(v.at("median final |error| x"));
+  EXPECT_TRUE(v.at("median final |error| y")) << "no error off the x axis";
+  const std::string md = summary_markdown(lagging);
+  EXPECT_THAT(md, HasSubstr("| mean error curve from step 300 | <= 1.5 x expert's at every step | "
+                            "worst 3.50 x at step 300 (0 % of steps within) | **no** |"));
+  EXPECT_THAT(md, HasSubstr("| median final \\|error\\| x | <= 6 cm (2 x expert 2 cm + 2 cm) | 7 cm | **no** |"))
+      << "a | inside a cell is escaped";
+}
+
+TEST(EvalMetrics, MeanErrorCurveDropsRunsThatEndedEarly) {
+  const EvalConfig cfg;
+  std::vector<EvalRun> runs{approach(CommandSource::Snn, 10, 0.5), approach(CommandSource::Snn, 5, 0.5),
+                            approach(CommandSource::Expert, 3, 0.5)};
+  std::vector<RunMetrics> metrics;
+  for (const auto& r : runs) metrics.push_back(compute_metrics(r, kTarget, cfg));
+  const auto curve = mean_error_curve(runs, metrics, CommandSource::Snn);
+  ASSERT_EQ(curve.size(), 10U);
+  EXPECT_DOUBLE_EQ(curve[4], metrics[0].error_m[4] / 2 + metrics[1].error_m[4] / 2);
+  EXPECT_DOUBLE_EQ(curve[7], metrics[0].error_m[7]);
 }
 
 }  // namespace

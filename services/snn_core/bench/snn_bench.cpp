@@ -51,8 +51,15 @@ void set_cost_counters(benchmark::State& state, const SnnModelConfig& m, double 
   state.counters["ann_macs"] = fc1 + fc2 + ro;
 }
 
+// Arg 0: the paper's memoryless readout; 1: the default leaky output (docs/snn.md).
+SnnConfig bench_config(const benchmark::State& state) {
+  SnnConfig cfg;
+  if (state.range(0) == 0) cfg.model.output_decay = 0.0;
+  return cfg;
+}
+
 void BM_InferenceStep(benchmark::State& state) {
-  const SnnModelConfig m;
+  const SnnModelConfig m = bench_config(state).model;
   SnnPolicy<float> policy(std::make_shared<const SnnModel<float>>(m, SnnParams<float>::pytorch_default(m, 1)));
   const auto obs = servo_obs(7);
   Eigen::Index t = 0;
@@ -70,10 +77,10 @@ void BM_InferenceStep(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   set_cost_counters(state, m, static_cast<double>(spikes) / static_cast<double>(steps));
 }
-BENCHMARK(BM_InferenceStep);
+BENCHMARK(BM_InferenceStep)->ArgName("leaky")->Arg(0)->Arg(1);
 
 void BM_TrainEpisode600(benchmark::State& state) {
-  const SnnConfig cfg;
+  const SnnConfig cfg = bench_config(state);
   SnnTrainer<float> trainer(cfg, SnnParams<float>::pytorch_default(cfg.model, 1));
   trainer.engine().reserve(kEpisodeSteps);
   const auto obs = servo_obs(3);
@@ -87,7 +94,7 @@ void BM_TrainEpisode600(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
   state.counters["rbar"] = rbar;
 }
-BENCHMARK(BM_TrainEpisode600)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrainEpisode600)->ArgName("leaky")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The two halves of a training episode, to see where the time goes.
 void BM_ForwardEpisode600(benchmark::State& state) {

@@ -21,7 +21,8 @@ SnnBptt<S>::SnnBptt(const SnnModelConfig& model, const SnnTrainingConfig& traini
       training_(training),
       lif_(LifConstants<S>::from(model)),
       v_max_(model.v_max_mps.cast<S>()),
-      eps_(static_cast<S>(model.layer_norm_eps)) {
+      eps_(static_cast<S>(model.layer_norm_eps)),
+      output_decay_(static_cast<S>(model.output_decay)) {
   model_.validate(config::Checker("model"));
   training_.validate(config::Checker("training"));
   state_.v.setZero(model_.neurons);
@@ -65,6 +66,7 @@ void SnnBptt<S>::ensure_capacity(Eigen::Index steps) {
   gx_.resize(n, cap);
   gh_.resize(hid, cap);
   sig_.resize(hid, cap);
+  rate_grad_.resize(cap);
   capacity_ = cap;
 }
 
@@ -82,6 +84,7 @@ void SnnBptt<S>::begin_episode(const SnnParams<S>& params) {
   boundary_count_ = 0;
   state_.v.setConstant(lif_.v_leak);
   state_.i.setZero();
+  state_.output.setZero();
 }
 
 template <class S>
@@ -98,6 +101,7 @@ SnnStep<S> SnnBptt<S>::step(const ObsVec<S>& o) {
     if (k >= boundary_states_.size()) boundary_states_.resize(k + 1);  // only beyond reserve()
     boundary_states_[k].v = state_.v;  // pre-sized: no allocation
     boundary_states_[k].i = state_.i;
+    boundary_states_[k].output = state_.output;
     boundary_count_ = k + 1;
   }
   obs_.col(t) = o;
@@ -110,8 +114,9 @@ SnnStep<S> SnnBptt<S>::step(const ObsVec<S>& o) {
                                vd_.data() + t * n * lif_.steps);
   });
   SnnStep<S> out;
-  detail::readout(p.readout_weight, p.readout_bias.data(), v_max_, rbar_.col(t).data(), tanh_.col(t).data(),
-                  cmd_.col(t).data());
+  S raw[kCmdDim];
+  detail::readout(p.readout_weight, p.readout_bias.data(), v_max_, rbar_.col(t).data(), tanh_.col(t).data(), raw);
+  detail::leaky_output(output_decay_, model_.output_stages, raw, state_.output, cmd_.col(t).data());
   out.v_cmd_mps = cmd_.col(t);
   out.spikes = static_cast<std::uint32_t>(std::max(S(0), spikes));
   out.rate = spikes / static_cast<S>(static_cast<double>(n) * lif_.steps);
@@ -186,13 +191,26 @@ SnnLoss<S> SnnBptt<S>::compute_loss(const Eigen::Ref<const CmdSeq>& targets, boo
     L.jerk = jerk * jn;
   }
 
-  // L_rate = max(0, r_low - rbar)^2 + max(0, rbar - r_high)^2, rbar over 𝒯 and neurons (eq. 12).
+  // L_rate = max(0, r_low - rbar)^2 + max(0, rbar - r_high)^2 (eq. 12): with rbar over 𝒯 and
+  // neurons ("episode"), or per step over neurons and then averaged over 𝒯 ("step").
+  const S lo = static_cast<S>(lc.rate_low), hi = static_cast<S>(lc.rate_high);
+  const S rw = static_cast<S>(lc.rate_weight);
   const S count = static_cast<S>(nt) * static_cast<S>(n);
   L.rbar = rbar_.middleCols(nw, nt).sum() / count;
-  const S below = std::max(S(0), static_cast<S>(lc.rate_low) - L.rbar);
-  const S above = std::max(S(0), L.rbar - static_cast<S>(lc.rate_high));
-  L.rate = below * below + above * above;
-  rate_grad_ = static_cast<S>(lc.rate_weight) * (S(2) * above - S(2) * below) / count;
+  if (lc.rate_penalty == "step") {
+    S rate = 0;
+    for (Eigen::Index t = nw; t < T; ++t) {
+      const S r = rbar_.col(t).sum() / static_cast<S>(n);
+      const S below = std::max(S(0), lo - r), above = std::max(S(0), r - hi);
+      rate += below * below + above * above;
+      rate_grad_[t] = rw * (S(2) * above - S(2) * below) / count;
+    }
+    L.rate = rate / static_cast<S>(nt);
+  } else {
+    const S below = std::max(S(0), lo - L.rbar), above = std::max(S(0), L.rbar - hi);
+    L.rate = below * below + above * above;
+    rate_grad_.segment(nw, nt).setConstant(rw * (S(2) * above - S(2) * below) / count);
+  }
 
   L.total = static_cast<S>(lc.bc_weight) * L.bc + static_cast<S>(lc.jerk_weight) * L.jerk +
             static_cast<S>(lc.rate_weight) * L.rate;
@@ -210,22 +228,36 @@ SnnLoss<S> SnnBptt<S>::backward(const Eigen::Ref<const CmdSeq>& targets, SnnPara
   const Eigen::Index n = model_.neurons;
   const int K = lif_.steps;
 
-  // Readout: v_cmd = vmax * tanh(u), u = W_o rbar + b_o.
+  const int trunc = training_.truncation_steps;
+  // Leaky output, stage by stage from the last: y_t = d y_{t-1} + (1 - d) x_t, so dL/dy_t collects
+  // d dL/dy_{t+1} (except across a truncation boundary, where the state entering the step is a
+  // constant), and dL/dx_t = (1 - d) dL/dy_t is the next stage's dL/dy.
   auto du = du_.leftCols(T);
-  du.array() = dcmd_.leftCols(T).array() * ((S(1) - tanh_.leftCols(T).array().square()).colwise() * v_max_.array());
+  du = dcmd_.leftCols(T);
+  if (output_decay_ != S(0)) {
+    for (int stage = 0; stage < model_.output_stages; ++stage) {
+      CmdVec<S> carry = CmdVec<S>::Zero();
+      for (Eigen::Index t = T - 1; t >= 0; --t) {
+        carry = du.col(t) + output_decay_ * carry;
+        du.col(t) = (S(1) - output_decay_) * carry;
+        if (trunc > 0 && t > 0 && t % trunc == 0) carry.setZero();
+      }
+    }
+  }
+  // Readout: vmax * tanh(u), u = W_o rbar + b_o.
+  du.array() *= (S(1) - tanh_.leftCols(T).array().square()).colwise() * v_max_.array();
   const auto rbar = rbar_.leftCols(T);
   grad.readout_weight.noalias() = du * rbar.transpose();
   grad.readout_bias = du.rowwise().sum();
   auto drbar = drbar_.leftCols(T);
   drbar.noalias() = p.readout_weight.transpose() * du;
-  drbar.rightCols(T - nw).array() += rate_grad_;
+  drbar.rightCols(T - nw).array().rowwise() += rate_grad_.segment(nw, T - nw).transpose().array();
   // rbar = (1/T) sum_k z_k, so every z_k of a control step gets dL/drbar / T.
   drbar /= static_cast<S>(K);
 
   // LIF, backwards through control steps and their internal steps.
   gv_.setZero();
   gi_.setZero();
-  const int trunc = training_.truncation_steps;
   with_spike([&](const auto& spike) {
     for (Eigen::Index t = T - 1; t >= 0; --t) {
       detail::lif_backward(lif_, spike, n, vd_.data() + t * n * K, drbar.col(t).data(), gv_.data(), gi_.data(),

@@ -22,6 +22,8 @@ void SnnModelConfig::validate(const config::Checker& at) const {
   at.require(v_reset < v_th, "v_reset", "must be below v_th");
   at.positive("surrogate_alpha", surrogate_alpha);
   at.all_positive("v_max_mps", v_max_mps);
+  at.in_range("output_decay", output_decay, 0.0, 0.999);
+  at.in_range("output_stages", output_stages, 1, kMaxOutputStages);
 }
 
 void SnnLossConfig::validate(const config::Checker& at) const {
@@ -31,6 +33,8 @@ void SnnLossConfig::validate(const config::Checker& at) const {
   at.in_range("rate_low", rate_low, 0.0, 1.0);
   at.in_range("rate_high", rate_high, 0.0, 1.0);
   at.require(rate_low <= rate_high, "rate_high", fmt::format("must be >= rate_low ({})", rate_low));
+  at.require(rate_penalty == "episode" || rate_penalty == "step", "rate_penalty",
+             fmt::format("must be episode or step, not '{}'", rate_penalty));
   at.non_negative("bc_weight", bc_weight);
   at.non_negative("jerk_weight", jerk_weight);
   at.non_negative("rate_weight", rate_weight);

@@ -12,7 +12,8 @@ SnnModel<S>::SnnModel(const SnnModelConfig& config, SnnParams<S> params)
       params_(std::move(params)),
       lif_(LifConstants<S>::from(config)),
       v_max_(config.v_max_mps.cast<S>()),
-      eps_(static_cast<S>(config.layer_norm_eps)) {
+      eps_(static_cast<S>(config.layer_norm_eps)),
+      output_decay_(static_cast<S>(config.output_decay)) {
   config_.validate(config::Checker("model"));
   if (!params_.matches(config_)) throw std::invalid_argument("SNN parameters do not have the shapes the model config gives");
   if (!params_.all_finite()) throw std::invalid_argument("SNN parameters hold a non-finite value");
@@ -42,6 +43,7 @@ template <class S>
 void SnnPolicy<S>::reset() {
   state_.v.setConstant(model_->lif().v_leak);
   state_.i.setZero();
+  state_.output.setZero();
   rbar_.setZero();
 }
 
@@ -69,8 +71,9 @@ SnnStep<S> SnnPolicy<S>::step(const ObsVec<S>& o) {
   const S spikes = detail::lif_forward(m.lif(), detail::HeavisideSpike<S>{}, n, x_.data(), state_.v.data(),
                                        state_.i.data(), rbar_.data(), static_cast<S*>(nullptr));
   SnnStep<S> out;
-  S tanh_u[3];
-  detail::readout(p.readout_weight, p.readout_bias.data(), m.v_max_mps(), rbar_.data(), tanh_u, out.v_cmd_mps.data());
+  S tanh_u[kCmdDim], raw[kCmdDim];
+  detail::readout(p.readout_weight, p.readout_bias.data(), m.v_max_mps(), rbar_.data(), tanh_u, raw);
+  detail::leaky_output(m.output_decay(), m.output_stages(), raw, state_.output, out.v_cmd_mps.data());
   out.spikes = static_cast<std::uint32_t>(spikes);
   out.rate = spikes / static_cast<S>(static_cast<double>(n) * m.lif().steps);
   return out;

@@ -217,6 +217,28 @@ TEST(SnnGradient, TruncatedGradientIsExactForTheForwardPassWithDetachedBoundaryS
   EXPECT_GE(st.resolved, 20);
 }
 
+TEST(SnnGradient, LeakyOutputAndPerStepRatePenaltyMatchFiniteDifferencesAcrossCuts) {
+  // The output integrator carries gradient from each command to all earlier ones up to the last
+  // cut; the per-step rate penalty gives every step its own rate gradient. Both offsets put the
+  // rates out of the band on opposite sides, so the penalty is active.
+  SnnModelConfig m = small_model();
+  m.output_decay = 0.8;
+  for (const auto& [stages, offset] : {std::pair{1, 0.5}, std::pair{1, 0.0}, std::pair{2, 0.5}}) {
+    m.output_stages = stages;
+    Problem pb = draw_clear_problem(m, 20, 45, offset, 1e-4);
+    pb.training.loss.rate_penalty = "step";
+    pb.training.loss.rate_weight = 1.0;
+    pb.training.loss.jerk_weight = 2.0;
+    const CheckStats st = check_gradient(pb, true, 0, 11);
+    EXPECT_EQ(st.skipped, 0);
+    EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
+    std::printf("%d stage(s), offset %.1f: %d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n",
+                stages, offset, st.checked, st.max_rel, st.worst.c_str(), st.resolved, st.max_rel_resolved);
+    EXPECT_LE(st.max_rel_resolved, 1e-4);
+    EXPECT_GE(st.resolved, 20);
+  }
+}
+
 TEST(SnnGradient, PaperSizedModelMatchesFiniteDifferencesOnSampledEntries) {
   const Problem pb = make_problem(SnnModelConfig{}, 20, 45, 3, SpikeForward::Smooth, 0.5);
   const CheckStats st = check_gradient(pb, true, 16, 3);
@@ -228,12 +250,17 @@ TEST(SnnGradient, PaperSizedModelMatchesFiniteDifferencesOnSampledEntries) {
 }
 
 TEST(SnnGradient, ReadoutGradientOfTheSpikingNetworkMatchesFiniteDifferences) {
+  // The default model's leaky output carries state across the cuts at t = 20, 40: the truncated
+  // gradient is exact for the forward pass with those boundary states pinned.
   Problem pb = make_problem(SnnModelConfig{}, 20, 45, 4, SpikeForward::Heaviside);
+  ASSERT_GT(pb.model.output_decay, 0.0);
   SnnBptt<double> e(pb.model, pb.training);
   e.forward(pb.params, pb.obs);
   SnnParams<double> grad;
   e.backward(pb.targets, grad);
   ASSERT_GT(e.rates().sum(), 0.0);
+  const std::vector<SnnState<double>> pins(e.boundary_states().begin(), e.boundary_states().end());
+  ASSERT_EQ(pins.size(), 2U);
   constexpr double h = 1e-6;
   SnnParams<double> probe = pb.params;
   int checked = 0;
@@ -241,9 +268,9 @@ TEST(SnnGradient, ReadoutGradientOfTheSpikingNetworkMatchesFiniteDifferences) {
     for (Eigen::Index k = 0; k < tensor->size(); ++k) {
       const double keep = tensor->data()[k];
       tensor->data()[k] = keep + h;
-      const double up = evaluate(pb, probe, {}).loss;
+      const double up = evaluate(pb, probe, pins).loss;
       tensor->data()[k] = keep - h;
-      const double down = evaluate(pb, probe, {}).loss;
+      const double down = evaluate(pb, probe, pins).loss;
       tensor->data()[k] = keep;
       const double fd = (up - down) / (2 * h), an = grad.readout_weight.data()[k];
       ASSERT_LE(std::abs(an - fd), 1e-4 * std::max(std::abs(an), std::abs(fd)) + 1e-10) << "readout.weight[" << k << "]";
@@ -252,9 +279,9 @@ TEST(SnnGradient, ReadoutGradientOfTheSpikingNetworkMatchesFiniteDifferences) {
   }
   for (Eigen::Index k = 0; k < 3; ++k) {
     probe.readout_bias[k] += h;
-    const double up = evaluate(pb, probe, {}).loss;
+    const double up = evaluate(pb, probe, pins).loss;
     probe.readout_bias[k] -= 2 * h;
-    const double down = evaluate(pb, probe, {}).loss;
+    const double down = evaluate(pb, probe, pins).loss;
     probe.readout_bias[k] += h;
     const double fd = (up - down) / (2 * h);
     EXPECT_NEAR(grad.readout_bias[k], fd, 1e-4 * std::abs(fd) + 1e-10);
@@ -285,7 +312,9 @@ TEST(SnnGradient, FloatGradientAgreesWithDoubleWhenTheSpikesAgree) {
 }
 
 TEST(SnnTruncation, CutsTheGradientButNotTheState) {
-  const Problem cut = make_problem(SnnModelConfig{}, 20, 90, 6, SpikeForward::Heaviside);
+  SnnModelConfig memoryless;
+  memoryless.output_decay = 0.0;  // the readout gradient then needs only rbar (a leaky output carries across cuts)
+  const Problem cut = make_problem(memoryless, 20, 90, 6, SpikeForward::Heaviside);
   Problem full = cut;
   full.training.truncation_steps = 0;
   SnnBptt<double> a(cut.model, cut.training), b(full.model, full.training);
@@ -372,6 +401,27 @@ TEST(SnnLoss, TermsFollowTheirDefinitions) {
   EXPECT_NEAR(L.rate, rate, 1e-14);
   EXPECT_NEAR(L.total, bc + 0.02 * jerk + 0.01 * rate, 1e-14);
   EXPECT_GT(L.jerk, 0.0);
+}
+
+TEST(SnnLoss, PerStepRatePenaltyAveragesEachStepsBandViolation) {
+  Problem pb = make_problem(SnnModelConfig{}, 20, 40, 10, SpikeForward::Heaviside);
+  pb.training.loss.rate_penalty = "step";
+  SnnBptt<double> e(pb.model, pb.training);
+  e.forward(pb.params, pb.obs);
+  const auto L = e.loss(pb.targets);
+  double rate = 0;
+  for (Eigen::Index t = 12; t < 40; ++t) {
+    const double r = e.rates().col(t).mean();
+    rate += std::pow(std::max(0.0, 0.05 - r), 2) + std::pow(std::max(0.0, r - 0.18), 2);
+  }
+  rate /= 28.0;
+  EXPECT_NEAR(L.rate, rate, 1e-14);
+  EXPECT_GT(L.rate, 0.0);
+  // By Jensen, the mean of per-step penalties is at least the penalty of the mean rate.
+  pb.training.loss.rate_penalty = "episode";
+  SnnBptt<double> ep(pb.model, pb.training);
+  ep.forward(pb.params, pb.obs);
+  EXPECT_GE(L.rate, ep.loss(pb.targets).rate);
 }
 
 TEST(SnnLoss, WarmupIsMinOf50AndThirtyPercent) {

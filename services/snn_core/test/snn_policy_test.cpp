@@ -82,8 +82,13 @@ TEST(SnnPolicy, TheStateCarriesBetweenControlSteps) {
   EXPECT_NE(carried.spikes, fresh.spikes);
 }
 
+SnnModelConfig with_leaky_output(SnnModelConfig m, double decay) {
+  m.output_decay = decay;
+  return m;
+}
+
 TEST(SnnPolicy, StreamingPolicyAndTrainingForwardAreBitIdentical) {
-  for (const auto& m : {SnnModelConfig{}, small_model(5, 37)}) {
+  for (const auto& m : {SnnModelConfig{}, small_model(5, 37), with_leaky_output(SnnModelConfig{}, 0.0)}) {
     const auto model = seeded_model<float>(m, 9, 3.0);
     Rng rng(8);
     const auto obs = random_obs<float>(rng, 120);
@@ -101,7 +106,69 @@ TEST(SnnPolicy, StreamingPolicyAndTrainingForwardAreBitIdentical) {
     EXPECT_GT(total, 0U);
     EXPECT_EQ(policy.state().v, bptt.state().v);
     EXPECT_EQ(policy.state().i, bptt.state().i);
+    EXPECT_EQ(policy.state().output, bptt.state().output);
   }
+}
+
+TEST(SnnPolicy, LeakyOutputIsAFirstOrderFilterOfThePapersReadout) {
+  // The same weights with d = 0 (the paper's readout) and d = 0.8: the leaky command must be
+  // v_t = 0.8 v_{t-1} + 0.2 raw_t from v_{-1} = 0, and the spikes must not change (the filter sits
+  // after the LIF layer).
+  const SnnModelConfig paper = with_leaky_output(SnnModelConfig{}, 0.0);
+  const auto raw_model = seeded_model<double>(paper, 12, 3.0);
+  const auto leaky_model = std::make_shared<const SnnModel<double>>(with_leaky_output(paper, 0.8), raw_model->params());
+  SnnPolicy<double> raw(raw_model), leaky(leaky_model);
+  Rng rng(12);
+  const auto obs = random_obs<double>(rng, 80);
+  Eigen::Vector3d expect = Eigen::Vector3d::Zero();
+  double raw_jerk = 0, leaky_jerk = 0;
+  Eigen::Vector3d r1 = Eigen::Vector3d::Zero(), r2 = r1, l1 = r1, l2 = r1;
+  for (Eigen::Index t = 0; t < obs.cols(); ++t) {
+    const auto a = raw.step(obs.col(t));
+    const auto b = leaky.step(obs.col(t));
+    ASSERT_EQ(a.spikes, b.spikes) << "step " << t;
+    expect = 0.8 * expect + 0.2 * a.v_cmd_mps;
+    ASSERT_LT((b.v_cmd_mps - expect).cwiseAbs().maxCoeff(), 1e-12) << "step " << t;
+    ASSERT_TRUE((b.v_cmd_mps.cwiseAbs().array() <= paper.v_max_mps.array()).all());
+    if (t >= 2) {
+      raw_jerk += (a.v_cmd_mps - 2 * r1 + r2).norm();
+      leaky_jerk += (b.v_cmd_mps - 2 * l1 + l2).norm();
+    }
+    r2 = r1, r1 = a.v_cmd_mps, l2 = l1, l1 = b.v_cmd_mps;
+  }
+  EXPECT_LT(leaky_jerk, 0.5 * raw_jerk) << "random inputs: the filter must smooth the command";
+  leaky.reset();
+  EXPECT_TRUE(leaky.state().output.isZero(0));
+}
+
+TEST(SnnPolicy, TwoLeakyStagesAreTwoFiltersInSeriesAndSmoothMoreThanOne) {
+  const SnnModelConfig paper = with_leaky_output(SnnModelConfig{}, 0.0);
+  SnnModelConfig two = with_leaky_output(paper, 0.7);
+  two.output_stages = 2;
+  const auto raw_model = seeded_model<double>(paper, 13, 3.0);
+  SnnPolicy<double> raw(raw_model);
+  SnnPolicy<double> one(std::make_shared<const SnnModel<double>>(with_leaky_output(paper, 0.7), raw_model->params()));
+  SnnPolicy<double> series(std::make_shared<const SnnModel<double>>(two, raw_model->params()));
+  Rng rng(13);
+  const auto obs = random_obs<double>(rng, 120);
+  Eigen::Vector3d y1 = Eigen::Vector3d::Zero(), y2 = y1;
+  std::array<double, 2> jerk{0, 0};
+  std::array<Eigen::Vector3d, 2> p1{y1, y1}, p2{y1, y1};
+  for (Eigen::Index t = 0; t < obs.cols(); ++t) {
+    const auto c = raw.step(obs.col(t)).v_cmd_mps;
+    y1 = 0.7 * y1 + 0.3 * c;
+    y2 = 0.7 * y2 + 0.3 * y1;
+    const auto a = one.step(obs.col(t)).v_cmd_mps;
+    const auto b = series.step(obs.col(t)).v_cmd_mps;
+    ASSERT_LT((a - y1).cwiseAbs().maxCoeff(), 1e-12) << "step " << t;
+    ASSERT_LT((b - y2).cwiseAbs().maxCoeff(), 1e-12) << "step " << t;
+    if (t >= 2) {
+      jerk[0] += (a - 2 * p1[0] + p2[0]).norm();
+      jerk[1] += (b - 2 * p1[1] + p2[1]).norm();
+    }
+    p2 = p1, p1 = {a, b};
+  }
+  EXPECT_LT(jerk[1], 0.6 * jerk[0]) << "the second stage attenuates the step-to-step noise further";
 }
 
 TEST(SnnPolicy, SameSeedSameOutputsAndFloatTracksDouble) {
@@ -188,6 +255,18 @@ TEST(SnnConfig, DefaultsAreThePapersAndBadValuesNameTheKey) {
   }
   EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {neurons: 0}"), "snn.yaml"), config::ConfigError);
   EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {v_thresh: 0.5}"), "snn.yaml"), config::ConfigError);
+  EXPECT_DOUBLE_EQ(c.model.output_decay, 0.8) << "the project's leaky output (the paper's readout is d = 0)";
+  EXPECT_EQ(c.model.output_stages, 1);
+  EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {output_stages: 5}"), "snn.yaml"), config::ConfigError);
+  EXPECT_EQ(c.training.loss.rate_penalty, "episode") << "paper eq. 12";
+  EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {output_decay: 1.0}"), "snn.yaml"), config::ConfigError);
+  try {
+    config::from_yaml<SnnConfig>(YAML::Load("training: {loss: {rate_penalty: steps}}"), "snn.yaml");
+    FAIL() << "expected a ConfigError";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("training.loss.rate_penalty"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'steps'"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

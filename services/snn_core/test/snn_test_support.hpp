@@ -14,6 +14,7 @@ inline SnnModelConfig small_model(int hidden = 5, int neurons = 7) {
   SnnModelConfig m;
   m.proj_hidden = hidden;
   m.neurons = neurons;
+  m.output_decay = 0.0;  // the paper's memoryless readout; tests of the leaky output set their own
   return m;
 }
 

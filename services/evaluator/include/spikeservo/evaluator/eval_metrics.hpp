@@ -55,6 +55,20 @@ struct NetworkSize {
   int neurons = 128;
   int internal_steps = 8;
   int cmd = 3;
+  int leaky_stages = 0;  // leaky output stages (0: none): one multiply-add per stage, command component and step
+};
+
+// Issue 6's quality targets on held-out poses (the seed paper shows only plots; these make its
+// claims measurable). summary.json judges each one.
+struct QualityTargets {
+  double min_snn_success = 0.95;
+  double min_expert_success = 1.0;
+  double axis_error_ratio = 2.0;     // SNN median |final error| per axis <= ratio x expert's + slack
+  double axis_error_slack_m = 0.02;
+  std::uint32_t tracking_from_step = 300;  // from this step on, the SNN's mean error curve is
+  double tracking_ratio = 1.5;             // within ratio x the expert's at every step
+  double min_rate_in_band = 0.95;    // mean over runs of the in-band fraction after the warm-up
+  double jerk_ratio = 2.0;           // SNN mean jerk <= ratio x expert's
 };
 
 struct EvalConfig {
@@ -64,6 +78,7 @@ struct EvalConfig {
   std::uint32_t rate_warmup_steps = 50;  // the loss's N_w cap: the band is judged after it
   EnergyModel energy;
   NetworkSize network;
+  QualityTargets targets;
 };
 
 struct RunMetrics {
@@ -93,7 +108,13 @@ struct Stat {
 };
 Stat stat_of(std::vector<double> values);
 
-// summary.json: per controller the aggregates, and every run's metrics.
+// The mean of error_m over one controller's runs at each step (runs that ended earlier, e.g. by a
+// crash, drop out of the mean from their last step on).
+std::vector<double> mean_error_curve(const std::vector<EvalRun>& runs, const std::vector<RunMetrics>& metrics,
+                                     CommandSource controller);
+
+// summary.json: per controller the aggregates, every run's metrics, the tracking comparison
+// ("tracking") and the verdict on each quality target ("targets").
 nlohmann::json summary_json(const std::vector<EvalRun>& runs, const std::vector<RunMetrics>& metrics,
                             const EvalConfig& cfg);
 // summary.md: the SNN-versus-expert table.

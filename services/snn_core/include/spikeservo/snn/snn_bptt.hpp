@@ -103,6 +103,7 @@ class SnnBptt {
   LifConstants<S> lif_;
   CmdVec<S> v_max_;
   S eps_;
+  S output_decay_;
   SpikeForward spike_forward_ = SpikeForward::Heaviside;
   S smooth_offset_ = S(0.5);
 
@@ -127,7 +128,7 @@ class SnnBptt {
   CmdSeq dcmd_, du_;
   Mat drbar_, gx_, gh_, sig_;
   Vec gv_, gi_;
-  S rate_grad_ = 0;  // d(rate_weight * L_rate) / d(rbar_{t,n}) for t >= N_w
+  Vec rate_grad_;  // d(rate_weight * L_rate) / d(rbar_{t,n}) of every neuron n, for t >= N_w
 };
 
 extern template class SnnBptt<float>;

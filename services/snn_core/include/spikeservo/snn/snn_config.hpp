@@ -16,6 +16,8 @@ namespace spikeservo::snn {
 // are fixed by the camera and physics interfaces, so their sizes are not configurable.
 inline constexpr int kObsDim = 6;
 inline constexpr int kCmdDim = 3;
+// Upper bound of model.output_stages (fixed-size filter state: no allocation per step).
+inline constexpr int kMaxOutputStages = 4;
 
 struct SnnModelConfig {
   int proj_hidden = 64;          // fc1 outputs = LayerNorm width (issue 4)
@@ -31,6 +33,12 @@ struct SnnModelConfig {
   double v_reset = 0.0;          // Norse default
   double surrogate_alpha = 100.0;  // SuperSpike sharpness, Norse's default alpha
   Eigen::Vector3d v_max_mps{0.35, 0.35, 0.25};  // readout bound (paper 2.1, eq. 7)
+  // Leaky output: `output_stages` first-order low-passes in series, each y_t = d y_{t-1} + (1 - d) x_t
+  // per control step, the first fed with vmax tanh(u_t). The paper's readout is memoryless (d = 0);
+  // the filter averages the spike-count quantisation of a T = 8 window, which the jerk target
+  // needs (docs/snn.md, "Leaky output").
+  double output_decay = 0.8;  // this project; 50-pose comparison of 0.8 / 0.9 / 0.95 / 2 x 0.667 / 2 x 0.8 in docs/results.md
+  int output_stages = 1;
 
   template <class V>
   void visit(V& v) {
@@ -46,6 +54,8 @@ struct SnnModelConfig {
     v("v_reset", v_reset);
     v("surrogate_alpha", surrogate_alpha);
     v("v_max_mps", v_max_mps);
+    v("output_decay", output_decay);
+    v("output_stages", output_stages);
   }
   void validate(const config::Checker& at) const;
 };
@@ -57,6 +67,9 @@ struct SnnLossConfig {
   Eigen::Vector3d bc_axis_weights{1.0, 6.0, 3.0};  // w (paper eq. 10)
   double rate_low = 0.05;        // paper eq. 12
   double rate_high = 0.18;
+  // "episode": the band applies to rbar averaged over the episode (paper eq. 12); "step": to each
+  // control step's rbar, averaged over the steps (what the evaluator's in-band fraction judges).
+  std::string rate_penalty = "episode";
   double bc_weight = 1.0;        // lambda_bc (paper 2.4)
   double jerk_weight = 0.02;     // lambda_jerk
   double rate_weight = 0.01;     // lambda_rate
@@ -68,6 +81,7 @@ struct SnnLossConfig {
     v("bc_axis_weights", bc_axis_weights);
     v("rate_low", rate_low);
     v("rate_high", rate_high);
+    v("rate_penalty", rate_penalty);
     v("bc_weight", bc_weight);
     v("jerk_weight", jerk_weight);
     v("rate_weight", rate_weight);

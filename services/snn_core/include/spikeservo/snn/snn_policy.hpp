@@ -32,6 +32,8 @@ class SnnModel {
   [[nodiscard]] const LifConstants<S>& lif() const { return lif_; }
   [[nodiscard]] const CmdVec<S>& v_max_mps() const { return v_max_; }
   [[nodiscard]] S layer_norm_eps() const { return eps_; }
+  [[nodiscard]] S output_decay() const { return output_decay_; }
+  [[nodiscard]] int output_stages() const { return config_.output_stages; }
 
  private:
   SnnModelConfig config_;
@@ -39,6 +41,7 @@ class SnnModel {
   LifConstants<S> lif_;
   CmdVec<S> v_max_;
   S eps_;
+  S output_decay_;
 };
 
 template <class S>
@@ -48,19 +51,38 @@ struct SnnStep {
   S rate = 0;                                // spikes / (T * neurons), in [0, 1]
 };
 
-// The LIF layer's state: what carries from one control step to the next.
+// What carries from one control step to the next: the LIF layer's state and, with a leaky output
+// (model.output_decay > 0), the last command.
 template <class S>
 struct SnnState {
   Eigen::Matrix<S, Eigen::Dynamic, 1> v;  // membrane potential
   Eigen::Matrix<S, Eigen::Dynamic, 1> i;  // synaptic current
+  // The leaky output's stages (column k: stage k's previous output; the last used one is the
+  // command of the previous step).
+  Eigen::Matrix<S, kCmdDim, kMaxOutputStages> output = Eigen::Matrix<S, kCmdDim, kMaxOutputStages>::Zero();
 };
+
+namespace detail {
+// `stages` low-passes in series, y_k,t = d y_k,t-1 + (1 - d) y_k-1,t with y_0,t = raw; out = the
+// last stage. d = 0 passes raw through bit-exactly (the paper's readout).
+template <class S>
+void leaky_output(S decay, int stages, const S* raw, Eigen::Matrix<S, kCmdDim, kMaxOutputStages>& state, S* out) {
+  for (int j = 0; j < kCmdDim; ++j) {
+    S x = raw[j];
+    if (decay != S(0)) {
+      for (int k = 0; k < stages; ++k) x = state(j, k) = decay * state(j, k) + (S(1) - decay) * x;
+    }
+    out[j] = x;
+  }
+}
+}  // namespace detail
 
 template <class S>
 class SnnPolicy {
  public:
   explicit SnnPolicy(std::shared_ptr<const SnnModel<S>> model);
 
-  // Episode start: v = i = 0 (Norse's initial state with v_leak = 0; v_leak in general).
+  // Episode start: v = v_leak, i = 0 (Norse's initial state), and the output integrator at 0.
   void reset();
   // One control step from observation o. Allocation-free.
   SnnStep<S> step(const ObsVec<S>& o);

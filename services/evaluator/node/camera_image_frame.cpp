@@ -1,0 +1,26 @@
+#include "camera_image_frame.hpp"
+
+#include "spikeservo/camera/frame_annotation.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace spikeservo::evaluator {
+
+cv::Mat annotated_camera_image(const msg::CameraImage& m) {
+  if (m.encoding().to_string() != "mono8" || m.data().size() != static_cast<std::size_t>(m.row_stride()) * m.height() ||
+      m.row_stride() < m.width() || m.width() == 0 || m.height() == 0) {
+    throw std::runtime_error("camera image is malformed (" + m.encoding().to_string() + ")");
+  }
+  // The Mat only views the sample's bytes; annotate_frame copies them into its result.
+  const cv::Mat grey(m.height(), m.width(), CV_8UC1, const_cast<std::uint8_t*>(m.data().data()), m.row_stride());
+  camera::FrameMarks marks;
+  marks.visible = m.visible();
+  std::copy(m.corners_px().begin(), m.corners_px().end(), marks.corners_px.begin());
+  marks.label = fmt::format("episode {} step {}: marker {}", m.episode_id(), m.step(), m.visible() ? "seen" : "lost");
+  return camera::annotate_frame(grey, marks);
+}
+
+}  // namespace spikeservo::evaluator
