@@ -501,22 +501,35 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   std::filesystem::remove_all(wdir);
 }
 
-// deploy/run.sh with `args` on the lease's domain, into `dir`.
-testing::CommandResult run_main_job(const testing::DomainLease& lease, const std::filesystem::path& dir,
-                                    const std::string& args) {
-  return testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
-                                  std::to_string(getpid()) + " SPIKESERVO_BUILD_DIR=" +
-                                  shell_quote(ServiceSet::build_dir().string()) + " bash " +
-                                  shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) + " " + args +
-                                  " --run-dir " + shell_quote(dir.string()),
-                              180s);
-}
+// deploy/run.sh with `args` on a domain of its own, into a temporary run directory that goes
+// away with it (on a failed assertion too).
+struct MainJob {
+  explicit MainJob(const std::string& args)
+      : dir(make_dir()),
+        result(testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
+                                        std::to_string(getpid()) + " SPIKESERVO_BUILD_DIR=" +
+                                        shell_quote(ServiceSet::build_dir().string()) + " bash " +
+                                        shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) + " " +
+                                        args + " --run-dir " + shell_quote(dir.string()),
+                                    180s)) {}
+  ~MainJob() { std::filesystem::remove_all(dir); }
+  MainJob(const MainJob&) = delete;
+  MainJob& operator=(const MainJob&) = delete;
+
+  static std::filesystem::path make_dir() {
+    char tmpl[] = "/tmp/spikeservo-main-XXXXXX";
+    return mkdtemp(tmpl);
+  }
+
+  testing::DomainLease lease;
+  std::filesystem::path dir;
+  testing::CommandResult result;
+};
 
 TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything) {
-  testing::DomainLease lease;
-  char tmpl[] = "/tmp/spikeservo-main-XXXXXX";
-  const std::filesystem::path dir = mkdtemp(tmpl);
-  const auto r = run_main_job(lease, dir, "--smoke");
+  const MainJob job("--smoke");
+  const auto& r = job.result;
+  const auto& dir = job.dir;
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("| success (final error < 0.1 m, no crash) |"));
   EXPECT_THAT(r.out, HasSubstr("report: " + (dir / "eval" / "report.html").string()));
@@ -525,7 +538,7 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
   EXPECT_GT(std::filesystem::file_size(dir / "eval" / "report.html"), 10000U);
   // Every service it started is gone: no process left with this test's domain in its environment
   // (down.sh deletes the pid files, so those cannot tell).
-  const std::string marker = "SPIKESERVO_DOMAIN=" + std::to_string(lease.id());
+  const std::string marker = "SPIKESERVO_DOMAIN=" + std::to_string(job.lease.id());
   for (const auto& e : std::filesystem::directory_iterator("/proc")) {
     const std::string pid = e.path().filename().string();
     if (pid.find_first_not_of("0123456789") != std::string::npos || pid == std::to_string(getpid())) continue;
@@ -539,16 +552,14 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
       EXPECT_EQ(name.find("spikeservo_"), std::string::npos) << "still running: pid " << pid << " " << name;
     }
   }
-  std::filesystem::remove_all(dir);
 }
 
 TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenceAndEvaluator) {
   // --paper sets the model back to the paper's in three processes; had any of them kept
   // deploy/config's model, snn_inference would refuse the learner's weights or evaluate the file.
-  testing::DomainLease lease;
-  char tmpl[] = "/tmp/spikeservo-paper-XXXXXX";
-  const std::filesystem::path dir = mkdtemp(tmpl);
-  const auto r = run_main_job(lease, dir, "--smoke --paper");
+  const MainJob job("--smoke --paper");
+  const auto& r = job.result;
+  const auto& dir = job.dir;
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("the paper's Algorithm 1"));
   const auto w = snn::load_weights(dir / "train" / "checkpoints" / "latest.safetensors");
@@ -559,7 +570,6 @@ TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenc
   }
   std::ifstream f(dir / "eval" / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(f)["snn"]["runs"].get<int>(), 1);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(SnnServicesTest, ALearnerWhosePhysicsDiesStopsWithAnErrorInsteadOfSkippingTheRestOfTheRun) {
