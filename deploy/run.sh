@@ -12,8 +12,8 @@
 #   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its loss
 #             weights (docs/results.md: it does not stop at the target)
 #
-# Leaves D/train/ (checkpoints, train_log.jsonl, service logs) and D/eval/ (runs/, summary.json,
-# summary.md, figures/, report.html). Default D: run/main-<date>-<time>.
+# Leaves D/train/ (checkpoints, train_log.jsonl, service logs) and D/eval/ (runs/, frames/,
+# summary.json, summary.md, figures/, report.html). Default D: run/main-<date>-<time>.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 episodes=1000 dagger_from=300 poses=50 steps=600 seed=1 mode=full paper_model=()
@@ -24,7 +24,7 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --quick) mode=quick; episodes=150; dagger_from=50; poses=10; shift ;;
     --smoke) mode=smoke; episodes=4; dagger_from=2; poses=1; steps=100
-             learner_extra=(--set curriculum.start_steps=40 --set curriculum.end_steps=60); shift ;;
+             learner_extra+=(--set curriculum.start_steps=40 --set curriculum.end_steps=60); shift ;;
     --episodes) episodes=$2; shift 2 ;;
     --poses) poses=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
@@ -40,7 +40,7 @@ while [ $# -gt 0 ]; do
              done
              shift ;;
     --run-dir) dir=$2; shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "run.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done

@@ -493,6 +493,7 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   EXPECT_EQ(embedded, std::size(figures) + frames_shown) << "every figure and up to 4 frames per controller";
   EXPECT_THAT(page, HasSubstr("<table>"));
   EXPECT_THAT(page, HasSubstr("quality target (issue 6)"));
+  EXPECT_THAT(page, HasSubstr("<td>median final |error| x</td>")) << "an escaped | stays inside its cell";
 
   // A corrupt weights file: exit 2 before anything flies.
   const auto bad = services.cli("evaluate --weights /etc/hostname --poses 1 --out " + shell_quote((out / "bad").string()));
@@ -557,7 +558,7 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
 TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenceAndEvaluator) {
   // --paper sets the model back to the paper's in three processes; had any of them kept
   // deploy/config's model, snn_inference would refuse the learner's weights or evaluate the file.
-  const MainJob job("--smoke --paper");
+  const MainJob job("--paper --smoke");  // this order once dropped the loss keys
   const auto& r = job.result;
   const auto& dir = job.dir;
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
@@ -567,6 +568,12 @@ TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenc
   EXPECT_EQ(w.model.v_max_mps, Eigen::Vector3d(0.35, 0.35, 0.25));
   for (const auto& l : jsonl(dir / "train" / "train_log.jsonl")) {
     EXPECT_EQ(l["snn_steps"].get<int>(), 0) << "behavioural cloning only: the expert flies every step";
+  }
+  // The training section the learner ran with, as its checkpoint records it: the paper's loss.
+  const auto state = bytes_of(dir / "train" / "checkpoints" / "training_state.safetensors");
+  const std::string header(state.begin(), state.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(state.size(), 65536)));
+  for (const char* key : {"rate_penalty: episode", "rate_high: 0.18", "jerk_weight: 0.02", "rate_weight: 0.01"}) {
+    EXPECT_THAT(header, HasSubstr(key));
   }
   std::ifstream f(dir / "eval" / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(f)["snn"]["runs"].get<int>(), 1);

@@ -13,6 +13,7 @@ import csv
 import html
 import json
 import pathlib
+import re
 import sys
 
 import matplotlib
@@ -192,7 +193,9 @@ def table_html(md):
         for i, l in enumerate(lines):
             if i == 1:
                 continue  # the |---| rule
-            cells = [html.escape(c.strip().replace("\\|", "|").replace("**", "")) for c in l.strip("|").split("|")]
+            # A cell may hold an escaped \| (|error|): split on the others only.
+            cells = [html.escape(c.strip().replace("\\|", "|").replace("**", ""))
+                     for c in re.split(r"(?<!\\)\|", l.strip().strip("|"))]
             tag = "th" if i == 0 else "td"
             out.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
         out.append("</table>")
@@ -203,7 +206,8 @@ def camera_frames(eval_dir, per_controller=4):
     """Up to per_controller annotated frames of each controller's run, evenly spread over the run."""
     chosen = []
     for c in ("expert", "snn"):
-        frames = sorted((eval_dir / "frames").glob(f"pose*_{c}_step*.png"))
+        frames = sorted((eval_dir / "frames").glob(f"pose*_{c}_step*.png"),
+                        key=lambda p: int(p.stem.rsplit("step", 1)[1]))  # numerically: steps may pass 9999
         if len(frames) > per_controller:
             idx = np.linspace(0, len(frames) - 1, per_controller).round().astype(int)
             frames = [frames[i] for i in idx]

@@ -303,6 +303,7 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
     return 3;
   }
   std::filesystem::create_directories(o.out / "runs");
+  std::filesystem::remove_all(o.out / "frames");  // an earlier evaluation's frames are not this one's
   EvalConfig cfg;
   cfg.network.proj_hidden = model.proj_hidden;
   cfg.network.neurons = model.neurons;

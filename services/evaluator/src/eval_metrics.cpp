@@ -77,7 +77,7 @@ RunMetrics compute_metrics(const EvalRun& run, const Eigen::Vector3d& target_W, 
     const double spikes = spikes_sum / static_cast<double>(rate_n);
     m.sops_per_step = spikes * n.cmd;
     const double lif = static_cast<double>(n.neurons) * n.internal_steps;
-    const double snn_macs = dense_macs + n.leaky_stages * n.cmd;
+    const double snn_macs = dense_macs + 2.0 * n.leaky_stages * n.cmd;  // d y + (1 - d) x: 2 multiply-adds
     m.snn_energy_nj_per_step =
         (snn_macs * cfg.energy.mac_pj + *m.sops_per_step * cfg.energy.accumulate_pj + lif * cfg.energy.lif_update_pj) *
         1e-3;

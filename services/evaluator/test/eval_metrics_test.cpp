@@ -66,8 +66,8 @@ TEST(EvalMetrics, ScoresAnApproachErrorTimeJerkRateAndMarkerLoss) {
   leaky.network.leaky_stages = 2;
   EXPECT_NEAR(*compute_metrics(approach(CommandSource::Snn, 150, 0.05), kTarget, leaky).snn_energy_nj_per_step -
                   *m.snn_energy_nj_per_step,
-              6 * 4.6e-3, 1e-9)
-      << "two leaky output stages: 6 more MACs per step";
+              12 * 4.6e-3, 1e-9)
+      << "two leaky output stages: 12 more MACs per step (2 per stage and axis)";
 }
 
 TEST(EvalMetrics, FailureIsAFinalErrorBeyondTheRadiusOrACrash) {

@@ -151,6 +151,9 @@ std::optional<SnnModelConfig> parse_model_metadata(const std::map<std::string, s
     model[key.substr(kModelPrefix.size())] = metadata_node(value, key, source);
   }
   if (!any) return std::nullopt;
+  // Files written before the leaky output existed carry no output_decay: they were trained and
+  // flown with the paper's memoryless readout, not with today's default.
+  if (metadata.count(std::string(kModelPrefix) + "output_decay") == 0) model["output_decay"] = 0.0;
   YAML::Node root(YAML::NodeType::Map);
   root["model"] = model;
   try {

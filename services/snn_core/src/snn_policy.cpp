@@ -51,7 +51,8 @@ template <class S>
 void SnnPolicy<S>::set_model(std::shared_ptr<const SnnModel<S>> model) {
   if (!model) throw std::invalid_argument("SnnPolicy::set_model needs a model");
   const bool same_sizes = model->config().neurons == model_->config().neurons &&
-                          model->config().proj_hidden == model_->config().proj_hidden;
+                          model->config().proj_hidden == model_->config().proj_hidden &&
+                          model->config().output_stages == model_->config().output_stages;
   model_ = std::move(model);
   if (!same_sizes) {
     size_buffers();

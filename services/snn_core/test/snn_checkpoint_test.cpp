@@ -144,6 +144,24 @@ TEST(SnnCheckpoint, ReadsAFileWithoutMetadataInAnyTensorOrder) {
   EXPECT_TRUE(w.params == p);
 }
 
+TEST(SnnCheckpoint, AFileFromBeforeTheLeakyOutputIsReadAsThePapersMemorylessReadout) {
+  Parts p = split(good_weights());
+  ASSERT_TRUE(p.header["__metadata__"].contains("model.output_decay"));
+  p.header["__metadata__"].erase("model.output_decay");
+  p.header["__metadata__"].erase("model.output_stages");
+  const Bytes old_file = join(p);
+  const SnnWeights w = decode_weights(old_file, "old.safetensors");
+  EXPECT_DOUBLE_EQ(w.model.output_decay, 0.0) << "not today's default";
+  const SnnModelConfig leaky;  // the default: a leaky output
+  ASSERT_GT(leaky.output_decay, 0.0);
+  try {
+    (void)decode_weights(old_file, "old.safetensors", &leaky);
+    FAIL() << "an old memoryless file must not fly on a leaky model";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("output_decay"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SnnCheckpoint, EveryMalformedFileIsRejectedWithAClearError) {
   const Bytes good = good_weights();
   expect_rejected(Bytes(good.begin(), good.begin() + 5), {"shorter than the 8-byte header length"});

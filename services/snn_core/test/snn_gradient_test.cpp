@@ -229,6 +229,12 @@ TEST(SnnGradient, LeakyOutputAndPerStepRatePenaltyMatchFiniteDifferencesAcrossCu
     pb.training.loss.rate_penalty = "step";
     pb.training.loss.rate_weight = 1.0;
     pb.training.loss.jerk_weight = 2.0;
+    {
+      SnnBptt<double> e(pb.model, pb.training);
+      e.set_spike_forward(pb.forward, pb.offset);
+      e.forward(pb.params, pb.obs);
+      ASSERT_GT(e.loss(pb.targets).rate, 0.0) << "the rates must leave the band, or the rate gradient goes unchecked";
+    }
     const CheckStats st = check_gradient(pb, true, 0, 11);
     EXPECT_EQ(st.skipped, 0);
     EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));

@@ -55,7 +55,7 @@ struct NetworkSize {
   int neurons = 128;
   int internal_steps = 8;
   int cmd = 3;
-  int leaky_stages = 0;  // leaky output stages (0: none): one multiply-add per stage, command component and step
+  int leaky_stages = 0;  // leaky output stages (0: none): two multiply-adds per stage, command component and step
 };
 
 // Issue 6's quality targets on held-out poses (the seed paper shows only plots; these make its
