@@ -32,9 +32,7 @@ while [ $# -gt 0 ]; do
     --paper) dagger=0
              # What deploy/config changes from the paper, set back: model keys for the learner,
              # snn_inference and evaluate alike, loss keys for the learner.
-             for kv in output_decay=0; do
-               paper_model+=("model.$kv")
-             done
+             paper_model=(model.output_decay=0)
              for kv in rate_penalty=episode rate_high=0.18 jerk_weight=0.02 rate_weight=0.01; do
                learner_extra+=(--set "snn.training.loss.$kv")
              done

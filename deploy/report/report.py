@@ -5,7 +5,8 @@
 
 Reads EVAL_DIR/summary.json, EVAL_DIR/runs/pose<NNN>_<controller>.csv and the annotated camera
 frames in EVAL_DIR/frames/, draws PNGs with matplotlib into EVAL_DIR/figures/ and writes
-EVAL_DIR/report.html, which embeds them all (base64), so the page is one self-contained file. Uses Debian's python3-matplotlib (deploy/setup.sh).
+EVAL_DIR/report.html, which embeds them all (base64), so the page is one self-contained file.
+Uses Debian's python3-matplotlib (deploy/setup.sh).
 """
 import argparse
 import base64
@@ -243,7 +244,9 @@ def main():
     one = {c: all_runs[c][pose] for c in all_runs if len(all_runs[c]) > pose}
     out = a.eval_dir / "figures"
     out.mkdir(exist_ok=True)
-    figures = [fig_trajectory(one, target, out, pose), fig_error(all_runs, target, out, summary.get("tracking", {}).get("from_step")), fig_axes(one, target, out, pose),
+    tracking_from = summary.get("tracking", {}).get("from_step")
+    figures = [fig_trajectory(one, target, out, pose), fig_error(all_runs, target, out, tracking_from),
+               fig_axes(one, target, out, pose),
                fig_commands(one, out, pose), fig_jerk(one, out, pose), fig_rate(one, band, out, pose),
                fig_random_poses(all_runs, target, out)]
     if a.train_log and a.train_log.exists():

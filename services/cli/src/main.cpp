@@ -186,18 +186,34 @@ int select_source(const SelectArgs& a, const CliConfig& cfg, dds::NodeRuntime& r
   return 0;
 }
 
+// The model snn_inference runs, as the commands that check a weights file against it see it:
+// its config file plus the same --set overrides it was started with.
+struct InferenceModelArgs {
+  std::filesystem::path config = config_dir() / "snn_inference.yaml";
+  std::vector<std::string> overrides;
+
+  void add_to(CLI::App* cmd) {
+    cmd->add_option("--inference-config", config, "snn_inference config whose model the file must fit")
+        ->capture_default_str();
+    cmd->add_option("--inference-set", overrides,
+                    "override a key of that config, as snn_inference was started (--set model.output_decay=0)");
+  }
+  [[nodiscard]] snn_inference::SnnInferenceConfig load() const {
+    return config::load_file<snn_inference::SnnInferenceConfig>(config, overrides);
+  }
+};
+
 struct WeightsPublishArgs {
   std::filesystem::path file;
   std::uint32_t version = 1;
   std::string note;  // default: the file name
-  std::filesystem::path inference_config;
-  std::vector<std::string> inference_overrides;  // --inference-set, as snn_inference's --set
+  InferenceModelArgs inference;
 };
 
 // Loads and checks a weights file against the model snn_inference expects. Before any DDS entity:
 // a bad file is one line on stderr and exit 2, and nothing is published.
 SnnWeightsUpdate weights_packet(const WeightsPublishArgs& a) {
-  const auto inference = config::load_file<snn_inference::SnnInferenceConfig>(a.inference_config, a.inference_overrides);
+  const auto inference = a.inference.load();
   snn::SnnWeights w;
   try {
     w = snn::load_weights(a.file, &inference.model);
@@ -407,7 +423,6 @@ int run(int argc, char** argv) {
   snapshot_cmd->add_option("--out", snap.out, "output file (.png, .jpg)")->capture_default_str();
 
   WeightsPublishArgs wp;
-  wp.inference_config = config_dir() / "snn_inference.yaml";
   auto* weights_cmd = app.add_subcommand("weights", "SNN weights for the inference service");
   weights_cmd->require_subcommand(1);
   auto* publish_cmd =
@@ -417,13 +432,10 @@ int run(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1U, std::numeric_limits<std::uint32_t>::max()));
   publish_cmd->add_option("--note", wp.note, "free text sent with the weights (default: the file name)");
-  publish_cmd->add_option("--inference-config", wp.inference_config, "snn_inference config whose model the file must fit")
-      ->capture_default_str();
-  publish_cmd->add_option("--inference-set", wp.inference_overrides,
-                          "override a key of that config, as snn_inference was started (--set model.output_decay=0)");
+  wp.inference.add_to(publish_cmd);
 
   evaluator::EvaluateOptions ev;
-  std::filesystem::path eval_inference_config = config_dir() / "snn_inference.yaml";
+  InferenceModelArgs eval_inference;
   auto* eval_cmd = app.add_subcommand(
       "evaluate", "fly the expert and the SNN, each alone, from the same seeded poses; write runs and metrics to --out");
   eval_cmd->add_option("--weights", ev.weights, "the SNN's weights (safetensors); snn_inference flies them")->required();
@@ -433,11 +445,7 @@ int run(int argc, char** argv) {
   eval_cmd->add_option("--out", ev.out, "output directory (runs/, frames/, summary.json, summary.md)")->capture_default_str();
   eval_cmd->add_option("--frames", ev.frames_per_run, "camera frames kept from each run of the first pose (frames/)")
       ->capture_default_str();
-  eval_cmd->add_option("--inference-config", eval_inference_config, "snn_inference config whose model the file must fit")
-      ->capture_default_str();
-  std::vector<std::string> eval_inference_overrides;
-  eval_cmd->add_option("--inference-set", eval_inference_overrides,
-                       "override a key of that config, as snn_inference was started (--set model.output_decay=0)");
+  eval_inference.add_to(eval_cmd);
 
   std::filesystem::path report_dir, report_train_log;
   auto* report_cmd = app.add_subcommand("report", "draw the paper's figures from an evaluation and write DIR/report.html");
@@ -461,8 +469,7 @@ int run(int argc, char** argv) {
   }
   if (report_cmd->parsed()) return report(report_dir, report_train_log);
   if (eval_cmd->parsed()) {
-    const auto inference =
-        config::load_file<snn_inference::SnnInferenceConfig>(eval_inference_config, eval_inference_overrides);
+    const auto inference = eval_inference.load();
     ev.connect_timeout_s = cfg.connect_timeout_s;
     dds::NodeRuntime rt = dds::make_node_runtime(options);
     return evaluator::run_evaluation(ev, world, inference.model, rt);

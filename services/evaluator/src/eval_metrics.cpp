@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <string_view>
 
 namespace spikeservo::evaluator {
 
@@ -15,6 +16,16 @@ const std::optional<Eigen::Vector3d>& flying_command(const EvalStep& s, CommandS
 }
 
 nlohmann::json opt(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
+
+// Text for a markdown table cell: a '|' in it (|error|) would end the cell.
+std::string md_cell(std::string_view text) {
+  std::string out;
+  for (const char ch : text) {
+    if (ch == '|') out += '\\';
+    out += ch;
+  }
+  return out;
+}
 
 nlohmann::json stat_json(const Stat& s) { return {{"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"n", s.n}}; }
 
@@ -288,7 +299,7 @@ std::string summary_markdown(const nlohmann::json& s) {
   };
   std::string md = "| metric (mean / median / p95) | expert | snn |\n|---|---|---|\n";
   auto row = [&](const std::string& name, const std::function<std::string(const nlohmann::json&)>& f) {
-    md += fmt::format("| {} | {} | {} |\n", name, cell("expert", f), cell("snn", f));
+    md += fmt::format("| {} | {} | {} |\n", md_cell(name), cell("expert", f), cell("snn", f));
   };
   row("runs", [](const nlohmann::json& j) { return std::to_string(j["runs"].get<int>()); });
   row(fmt::format("success (final error < {} m, no crash)", s["success_radius_m"].get<double>()),
@@ -296,7 +307,7 @@ std::string summary_markdown(const nlohmann::json& s) {
   row("crashes", [](const nlohmann::json& j) { return std::to_string(j["crashes"].get<int>()); });
   row("final error", [&](const nlohmann::json& j) { return stat(j["final_error_m"], 100, "cm"); });
   for (const char* axis : {"x", "y", "z"}) {
-    row(fmt::format("final \\|error\\| {}", axis),
+    row(fmt::format("final |error| {}", axis),
         [&](const nlohmann::json& j) { return stat(j["final_error_abs_m"][axis], 100, "cm"); });
   }
   row("time to first within the radius", [&](const nlohmann::json& j) {
@@ -319,12 +330,7 @@ std::string summary_markdown(const nlohmann::json& s) {
   });
   if (s.contains("targets")) {
     md += "\n| quality target (issue 6) | required | reached | met |\n|---|---|---|---|\n";
-    // A '|' inside a cell (|error|) would end it.
-    const auto cell_text = [](const nlohmann::json& j) {
-      std::string out;
-      for (const char ch : j.get<std::string>()) out += ch == '|' ? std::string("\\|") : std::string(1, ch);
-      return out;
-    };
+    const auto cell_text = [](const nlohmann::json& j) { return md_cell(j.get<std::string>()); };
     for (const auto& t : s["targets"]) {
       md += fmt::format("| {} | {} | {} | {} |\n", cell_text(t["target"]), cell_text(t["required"]),
                         cell_text(t["reached"]), t["met"].get<bool>() ? "yes" : "**no**");

@@ -50,11 +50,11 @@ void SnnPolicy<S>::reset() {
 template <class S>
 void SnnPolicy<S>::set_model(std::shared_ptr<const SnnModel<S>> model) {
   if (!model) throw std::invalid_argument("SnnPolicy::set_model needs a model");
-  const bool same_sizes = model->config().neurons == model_->config().neurons &&
+  const bool same_state_shape = model->config().neurons == model_->config().neurons &&
                           model->config().proj_hidden == model_->config().proj_hidden &&
                           model->config().output_stages == model_->config().output_stages;
   model_ = std::move(model);
-  if (!same_sizes) {
+  if (!same_state_shape) {
     size_buffers();
     reset();
   }

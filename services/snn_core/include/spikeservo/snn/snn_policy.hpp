@@ -88,7 +88,7 @@ class SnnPolicy {
   SnnStep<S> step(const ObsVec<S>& o);
 
   // Swaps the weights between steps. The state is kept if the new model has the same layer
-  // sizes and reset otherwise.
+  // sizes and output stages, and reset otherwise.
   void set_model(std::shared_ptr<const SnnModel<S>> model);
 
   [[nodiscard]] const SnnModel<S>& model() const { return *model_; }
