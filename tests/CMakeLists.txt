@@ -30,3 +30,10 @@ spikeservo_unit_test(snn_services_test
   TIMEOUT 300)
 add_dependencies(snn_services_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert spikeservo_camera
                  spikeservo_snn_inference spikeservo_snn_learner)
+
+spikeservo_unit_test(security_service_test
+  SOURCES security_test.cpp
+  DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 180)
+add_dependencies(security_service_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert)

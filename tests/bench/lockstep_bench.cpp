@@ -5,6 +5,7 @@
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/testing/keystore.hpp"
 #include "spikeservo/testing/service_set.hpp"
 
 #include <benchmark/benchmark.h>
@@ -40,9 +41,15 @@ struct Rig {
     requests.wait_for_matched(1, 10s);
     status.wait_for_matched(1, 10s);
   }
-  // The profile reaches the services and up.sh's readiness check through the environment.
+  // The profile reaches the services and up.sh's readiness check through the environment; a
+  // secure profile also gets a keystore of its own, made once per process.
   static std::vector<std::string> services_with_profile(const std::string& profile, std::vector<std::string> which) {
     setenv("SPIKESERVO_DDS_PROFILE", profile.c_str(), 1);
+    if (profile.find("secure") != std::string::npos) {
+      static const testing::Keystore keystore;
+      if (!keystore.ok()) throw std::runtime_error("make-certs.sh failed: " + keystore.result().err);
+      setenv("SPIKESERVO_SECURITY_DIR", keystore.dir().c_str(), 1);
+    }
     return which;
   }
   static dds::ParticipantOptions options(int domain, const std::string& profile) {
@@ -50,6 +57,7 @@ struct Rig {
     o.domain_id = domain;
     o.profile = profile;
     o.name = "spikeservo/bench";
+    o.identity = "cli";  // requests episodes, as the operator does
     return o;
   }
   // Runs one episode; returns physics's own report of it.
@@ -145,6 +153,8 @@ void BM_MultiProcessLockstepCameraInLoop(benchmark::State& state) {
 BENCHMARK(BM_MultiProcessLockstepCameraInLoop)->Arg(600)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 BENCHMARK_CAPTURE(BM_MultiProcessLockstep, shm, std::string("spikeservo_local"))
+    ->Arg(2000)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_MultiProcessLockstep, secure_shm, std::string("spikeservo_secure"))
     ->Arg(2000)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_MultiProcessLockstep, udp_loopback, std::string("spikeservo_loopback_udp"))
     ->Arg(2000)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);

@@ -22,6 +22,13 @@ bool poll_until(std::chrono::milliseconds timeout, F&& done) {
   }
   return true;
 }
+
+// Under DDS-Security a missing grant is the usual reason an endpoint cannot be created.
+std::string refusal_hint(const Participant& participant, const char* action) {
+  if (participant.security_identity().empty()) return {};
+  return " (DDS-Security: the permissions of identity '" + participant.security_identity() + "' may not allow it to " +
+         action + " this topic)";
+}
 }  // namespace
 
 WriterBase::WriterBase(Participant& participant, const std::string& topic, fdds::TypeSupport type,
@@ -30,7 +37,10 @@ WriterBase::WriterBase(Participant& participant, const std::string& topic, fdds:
   fdds::Topic& t = participant.topic(topic, type);
   const std::string profile = std::string(qos_role) + "_writer";
   writer_ = participant.publisher().create_datawriter_with_profile(&t, profile);
-  if (writer_ == nullptr) throw std::runtime_error("cannot create DDS writer on " + topic + " with profile " + profile);
+  if (writer_ == nullptr) {
+    throw std::runtime_error("cannot create DDS writer on " + topic + " with profile " + profile +
+                             refusal_hint(participant, "publish"));
+  }
 }
 
 WriterBase::~WriterBase() { participant_.publisher().delete_datawriter(writer_); }
@@ -64,7 +74,10 @@ ReaderBase::ReaderBase(Participant& participant, const std::string& topic, fdds:
   fdds::Topic& t = participant.topic(topic, type);
   const std::string profile = std::string(qos_role) + "_reader";
   reader_ = participant.subscriber().create_datareader_with_profile(&t, profile);
-  if (reader_ == nullptr) throw std::runtime_error("cannot create DDS reader on " + topic + " with profile " + profile);
+  if (reader_ == nullptr) {
+    throw std::runtime_error("cannot create DDS reader on " + topic + " with profile " + profile +
+                             refusal_hint(participant, "subscribe to"));
+  }
   reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
 }
 

@@ -25,6 +25,7 @@ NodeRuntime make_node_runtime(const ServiceOptions& options) {
   rt.participant.profile = resolve_dds_profile(options.dds_profile);
   rt.participant.profiles_file = dds_profiles_file();
   rt.participant.name = "spikeservo/" + options.node;
+  rt.participant.identity = options.node;
   spdlog::info("starting on DDS domain {} (profile {})", rt.participant.domain_id, rt.participant.profile);
   if (const char* env = std::getenv("SPIKESERVO_EXIT_WITH_PID"); env != nullptr && *env != '\0') {
     const pid_t watched = static_cast<pid_t>(std::atol(env));

@@ -1,6 +1,7 @@
 #include "spikeservo/dds/participant.hpp"
 
 #include "spikeservo/common/paths.hpp"
+#include "spikeservo/dds/security.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
@@ -57,6 +58,25 @@ void apply_discovery_server_env(fdds::DomainParticipantQos& qos) {
   server.metatrafficUnicastLocatorList.clear();
   server.metatrafficUnicastLocatorList.push_back(locator);
 }
+
+bool uses_security(const fdds::DomainParticipantQos& qos) {
+  for (const auto& p : qos.properties().properties()) {
+    if (p.name() == "dds.sec.auth.plugin") return true;
+  }
+  return false;
+}
+
+// A secure profile names the plugins; the files are this participant's own, so they are added
+// here (one shipped XML cannot hold a per-node certificate path).
+std::string apply_security_files(fdds::DomainParticipantQos& qos, const ParticipantOptions& options) {
+  if (!uses_security(qos)) return {};
+  const auto dir = resolve_security_dir(options.security_dir);
+  std::string identity = resolve_security_identity(options.identity);
+  for (auto& [name, value] : security_file_properties(dir, identity)) {
+    qos.properties().properties().emplace_back(std::move(name), std::move(value));
+  }
+  return identity;
+}
 }  // namespace
 
 Participant::Participant(const ParticipantOptions& options)
@@ -72,10 +92,14 @@ Participant::Participant(const ParticipantOptions& options)
   }
   if (!options.name.empty()) qos.name(options.name);
   apply_discovery_server_env(qos);
+  security_identity_ = apply_security_files(qos, options);
   participant_ = factory->create_participant(options.domain_id, qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(options.domain_id) +
-                             " with profile '" + options.profile + "'");
+                             " with profile '" + options.profile + "'" +
+                             (security_identity_.empty() ? std::string()
+                                                         : " (DDS-Security refused identity '" + security_identity_ +
+                                                               "': see the Fast DDS error above)"));
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -83,7 +107,8 @@ Participant::Participant(const ParticipantOptions& options)
     factory->delete_participant(participant_);
     throw std::runtime_error("cannot create DDS publisher/subscriber");
   }
-  spdlog::debug("DDS participant '{}' on domain {} (profile {})", options.name, options.domain_id, options.profile);
+  spdlog::debug("DDS participant '{}' on domain {} (profile {}{})", options.name, options.domain_id, options.profile,
+                security_identity_.empty() ? std::string() : ", secure identity " + security_identity_);
 }
 
 Participant::~Participant() {

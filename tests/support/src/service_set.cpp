@@ -19,7 +19,9 @@ namespace spikeservo::testing {
 std::filesystem::path ServiceSet::source_dir() { return SPIKESERVO_SOURCE_DIR; }
 std::filesystem::path ServiceSet::build_dir() { return SPIKESERVO_BUILD_DIR; }
 
-ServiceSet::ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args) {
+ServiceSet::ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args,
+                       std::map<std::string, std::string> env)
+    : env_(std::move(env)) {
   char tmpl[] = "/tmp/spikeservo-test-run-XXXXXX";
   run_dir_ = mkdtemp(tmpl);
   std::string cmd = env_prefix();
@@ -40,9 +42,12 @@ ServiceSet::~ServiceSet() {
 }
 
 std::string ServiceSet::env_prefix() const {
-  return "SPIKESERVO_DOMAIN=" + std::to_string(domain()) + " SPIKESERVO_RUN_DIR=" + shell_quote(run_dir_.string()) +
-         " SPIKESERVO_BUILD_DIR=" + shell_quote(build_dir().string()) +
-         " SPIKESERVO_EXIT_WITH_PID=" + std::to_string(getpid());
+  std::string prefix = "SPIKESERVO_DOMAIN=" + std::to_string(domain()) +
+                       " SPIKESERVO_RUN_DIR=" + shell_quote(run_dir_.string()) +
+                       " SPIKESERVO_BUILD_DIR=" + shell_quote(build_dir().string()) +
+                       " SPIKESERVO_EXIT_WITH_PID=" + std::to_string(getpid());
+  for (const auto& [name, value] : env_) prefix += " " + name + "=" + shell_quote(value);
+  return prefix;
 }
 
 CommandResult ServiceSet::down() {

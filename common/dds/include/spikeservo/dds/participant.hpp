@@ -22,6 +22,11 @@ struct ParticipantOptions {
   std::string profile = "spikeservo_local";
   std::filesystem::path profiles_file;  // empty: spikeservo::dds_profiles_file()
   std::string name;                     // participant name shown to discovery tools
+  // Secure profiles only (spikeservo_secure*): whose certificate and grants to use (a node's
+  // name, e.g. "physics"), and the keystore. SPIKESERVO_SECURITY_IDENTITY and
+  // SPIKESERVO_SECURITY_DIR override them; see spikeservo/dds/security.hpp.
+  std::string identity;
+  std::filesystem::path security_dir;
 };
 
 class Participant {
@@ -39,6 +44,8 @@ class Participant {
   [[nodiscard]] fdds::Subscriber& subscriber() { return *subscriber_; }
   [[nodiscard]] int domain_id() const { return domain_id_; }
   [[nodiscard]] const std::string& profile() const { return profile_; }
+  // The DDS-Security identity in use; empty for a profile without security.
+  [[nodiscard]] const std::string& security_identity() const { return security_identity_; }
 
   // The topic `name` of the given type, created once and shared by this participant's endpoints.
   fdds::Topic& topic(const std::string& name, fdds::TypeSupport type);
@@ -50,6 +57,7 @@ class Participant {
   std::map<std::string, fdds::Topic*, std::less<>> topics_;
   int domain_id_ = 0;
   std::string profile_;
+  std::string security_identity_;
 };
 
 // Loads the profiles XML once per process (Fast DDS keeps them in a process-wide registry).

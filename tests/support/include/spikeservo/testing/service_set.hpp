@@ -19,7 +19,9 @@ namespace spikeservo::testing {
 class ServiceSet {
  public:
   // `args` holds extra command-line arguments per service, e.g. {"physics", "--set a=b"}.
-  explicit ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args = {});
+  // `env` is extra environment for the services and for cli() (e.g. SPIKESERVO_DDS_PROFILE).
+  explicit ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args = {},
+                      std::map<std::string, std::string> env = {});
   ~ServiceSet();
   ServiceSet(const ServiceSet&) = delete;
   ServiceSet& operator=(const ServiceSet&) = delete;
@@ -39,8 +41,10 @@ class ServiceSet {
   static std::filesystem::path build_dir();
 
  private:
+  // SPIKESERVO_DOMAIN=... and the rest of the environment every command of this set runs with.
   [[nodiscard]] std::string env_prefix() const;
   DomainLease lease_;
+  std::map<std::string, std::string> env_;
   std::filesystem::path run_dir_;
   CommandResult up_;
   bool stopped_ = false;

@@ -1,0 +1,124 @@
+// The secure profile end to end: real physics and expert binaries with their own certificates
+// and grants (deploy/security/make-certs.sh), operated by the CLI under the operator identity,
+// while an intruder on the same host and DDS domain tries to fly the vehicle.
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/testing/keystore.hpp"
+#include "spikeservo/testing/service_set.hpp"
+#include "spikeservo/testing/test_client.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <future>
+#include <thread>
+
+namespace spikeservo {
+namespace {
+
+using namespace std::chrono_literals;
+using ::testing::HasSubstr;
+using testing::ServiceSet;
+using testing::TestClient;
+
+nlohmann::json json_line(const testing::CommandResult& r) {
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << "one JSON line: " << r.out << r.err;
+  return nlohmann::json::parse(r.out);
+}
+
+// An intruder that knows the episode ids and floods physics with commands for every step of
+// them, as the selected source and as EXTERNAL, steering away from the target at the speed limit.
+class CommandFlood {
+ public:
+  CommandFlood(int domain, std::vector<std::uint32_t> episode_ids) : client_(domain) {
+    thread_ = std::jthread([this, ids = std::move(episode_ids)](const std::stop_token& stop) {
+      while (!stop.stop_requested()) {
+        for (std::uint32_t k = 0; k <= 600 && !stop.stop_requested(); ++k) {
+          for (std::uint32_t episode_id : ids) {
+          for (CommandSource source : {CommandSource::Expert, CommandSource::External}) {
+            VelocityCommand c;
+            c.episode_id = episode_id;
+            c.step = k;
+            c.source = source;
+            c.v_W = Eigen::Vector3d(-1.0, 1.0, -0.5);
+            client_.command(c);
+            ++sent_;
+          }
+          }
+          if (k % 50 == 0) std::this_thread::sleep_for(1ms);
+        }
+      }
+    });
+  }
+  [[nodiscard]] long sent() const { return sent_.load(); }
+
+ private:
+  TestClient client_;  // plain profile: no certificate
+  std::atomic<long> sent_{0};
+  std::jthread thread_;  // declared last: stopped and joined before the client goes
+};
+
+class SecureProfileTest : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_TRUE(keystore_.ok()) << keystore_.result().err; }
+  std::map<std::string, std::string> secure_env() const {
+    return {{"SPIKESERVO_DDS_PROFILE", "spikeservo_secure"}, {"SPIKESERVO_SECURITY_DIR", keystore_.dir().string()}};
+  }
+  testing::Keystore keystore_;
+};
+
+TEST_F(SecureProfileTest, TheAuthorisedSystemFliesBitIdenticallyWhileAnUnauthenticatedFloodOfCommandsIsNeverApplied) {
+  // A short command deadline: the EXTERNAL episode below ends after 25 missed steps.
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.05"}}, secure_env());
+  ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err << services.log("physics");
+  const auto reference = services.cli("episode --in-process --steps 300 --seed 5");
+  ASSERT_EQ(reference.exit_code, 0) << reference.err;
+  const auto ref = json_line(reference);
+
+  CommandFlood flood(services.domain(), {4243, 4244});
+  const auto flown = services.cli("episode --steps 300 --seed 5 --episode-id 4243 --source expert");
+  ASSERT_EQ(flown.exit_code, 0) << flown.out << flown.err << services.log("physics");
+  const auto j = json_line(flown);
+  EXPECT_GT(flood.sent(), 1000) << "the intruder was running during the episode";
+  EXPECT_EQ(j["status"], "completed");
+  EXPECT_EQ(j["rejected_commands"], 0) << "physics never even saw the intruder's samples";
+  EXPECT_EQ(j["missed_deadlines"], 0);
+  EXPECT_EQ(j["final_pos_m"], ref["final_pos_m"]) << "bit-identical to the in-process run (JSON keeps 17 digits)";
+
+  // With the intruder as the only EXTERNAL source, physics gets no command at all.
+  const auto external = services.cli("episode --steps 100 --seed 5 --episode-id 4244 --source external");
+  EXPECT_NE(external.exit_code, 0);
+  const auto e = json_line(external);
+  EXPECT_EQ(e["status"], "source_lost") << external.out;
+  EXPECT_THAT(e["reason"].get<std::string>(), HasSubstr("no command from external"));
+}
+
+TEST_F(SecureProfileTest, AServiceWithoutAGrantForItsTopicsStopsWithAClearError) {
+  // The expert started under the camera's identity may not publish Command.
+  ServiceSet services({"physics"}, {}, secure_env());
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  const auto expert = (ServiceSet::build_dir() / "bin" / "spikeservo_expert").string();
+  const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(services.domain()) +
+                                          " SPIKESERVO_DDS_PROFILE=spikeservo_secure SPIKESERVO_SECURITY_DIR=" +
+                                          testing::shell_quote(keystore_.dir().string()) +
+                                          " SPIKESERVO_SECURITY_IDENTITY=camera " + testing::shell_quote(expert),
+                                      30s);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("rt/spikeservo/command"));
+  EXPECT_THAT(r.err, HasSubstr("identity 'camera'"));
+  // The operator may request episodes but not publish weights: by default only the learner may.
+  const auto weights = services.run_dir() / "w.safetensors";
+  ASSERT_EQ(testing::run_command(testing::shell_quote((ServiceSet::build_dir() / "bin" / "spikeservo-snn").string()) +
+                                 " init --seed 1 --out " + testing::shell_quote(weights.string()))
+                .exit_code,
+            0);
+  const auto w = services.cli("weights publish " + testing::shell_quote(weights.string()));
+  EXPECT_NE(w.exit_code, 0);
+  EXPECT_THAT(w.err, HasSubstr("identity 'cli'"));
+  EXPECT_THAT(w.err, HasSubstr("rt/spikeservo/snn_weights"));
+}
+
+}  // namespace
+}  // namespace spikeservo

@@ -1,0 +1,29 @@
+#pragma once
+// A DDS-Security keystore made by deploy/security/make-certs.sh in a fresh temporary directory,
+// removed on destruction. Tests and benchmarks make their own: nothing secret is committed.
+
+#include "spikeservo/testing/subprocess.hpp"
+
+#include <filesystem>
+#include <string>
+
+namespace spikeservo::testing {
+
+class Keystore {
+ public:
+  // `make_certs_args` go to make-certs.sh, e.g. "--identity intruder".
+  explicit Keystore(const std::string& make_certs_args = "");
+  ~Keystore();
+  Keystore(const Keystore&) = delete;
+  Keystore& operator=(const Keystore&) = delete;
+
+  [[nodiscard]] bool ok() const { return result_.exit_code == 0; }
+  [[nodiscard]] const CommandResult& result() const { return result_; }
+  [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+
+ private:
+  std::filesystem::path dir_;
+  CommandResult result_;
+};
+
+}  // namespace spikeservo::testing
