@@ -3,6 +3,8 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build_dir=${SPIKESERVO_BUILD_DIR:-$root/build}
 run_dir=${SPIKESERVO_RUN_DIR:-$root/run}
 all_services=(physics expert camera snn_inference snn_learner)
+# Started by up.sh on request only: the Fast DDS discovery server of the multi-host profile.
+extra_services=(discovery)
 
 die() { echo "$(basename "$0"): $*" >&2; exit 1; }
 say() { echo "[$(basename "$0" .sh)] $*"; }
@@ -11,8 +13,36 @@ domain_id() { echo "${SPIKESERVO_DOMAIN:-${ROS_DOMAIN_ID:-0}}"; }
 
 is_service() {
   local s
-  for s in "${all_services[@]}"; do [ "$s" = "$1" ] && return 0; done
+  for s in "${all_services[@]}" "${extra_services[@]}"; do [ "$s" = "$1" ] && return 0; done
   return 1
+}
+
+# Placement: SPIKESERVO_PLACE_<NAME> (NAME = a service, DISCOVERY or CLI) names the network
+# namespace that stands in for that part's host on this machine. Sets the global array
+# `host_prefix` to the command prefix that runs there (empty: this host's own network).
+place() {
+  local var ns
+  var="SPIKESERVO_PLACE_$(echo "$1" | tr '[:lower:]' '[:upper:]')"
+  ns=${!var:-}
+  host_prefix=()
+  [ -n "$ns" ] || return 0
+  ip netns pids "$ns" >/dev/null 2>&1 || die "$1 is placed on network namespace '$ns', which does not exist (deploy/netns.sh up)"
+  host_prefix=(ip netns exec "$ns")
+}
+
+# The placement and discovery settings up.sh --hosts recorded in the run directory, so that
+# status.sh and swap.sh reach the same set.
+load_hosts() {
+  [ -f "$run_dir/hosts.env" ] || return 0
+  set -a
+  source "$run_dir/hosts.env"
+  set +a
+}
+
+# The operator CLI, on the CLI's host.
+cli() {
+  place cli
+  "${host_prefix[@]}" "$build_dir/bin/spikeservo" "$@"
 }
 
 # pid of a service from its pid file, if that process is still alive

@@ -9,6 +9,8 @@ packages=(
   # DDS: Fast DDS 2.9 runtime + headers, its IDL code generator (Java) and CLI tools (shm clean,
   # discovery server). fastrtps' CMake config needs OpenSSL.
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless libssl-dev
+  # DDS-Security keystores (deploy/security/make-certs.sh)
+  openssl
   # maths, physics, vision
   libeigen3-dev libbullet-dev libopencv-dev libopencv-contrib-dev
   # CLI, logging, config, JSON

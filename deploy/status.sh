@@ -6,6 +6,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 [ "${1:-}" = "--run-dir" ] && run_dir=$2
 [ -f "$run_dir/domain" ] && export SPIKESERVO_DOMAIN=$(cat "$run_dir/domain")
+load_hosts
 any=0
 for f in "$run_dir"/*.pid; do
   [ -e "$f" ] || continue
@@ -14,4 +15,4 @@ for f in "$run_dir"/*.pid; do
   if pid=$(live_pid "$svc"); then echo "$svc: running (pid $pid)"; else echo "$svc: not running (stale pid file)"; fi
 done
 [ $any -eq 1 ] || echo "no services started from $run_dir"
-"$build_dir/bin/spikeservo" status --log-level error || true
+cli status --log-level error || true

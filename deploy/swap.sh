@@ -8,4 +8,5 @@ source "$(dirname "$0")/lib.sh"
 source_name=$1; shift
 [ "${1:-}" = "--run-dir" ] && run_dir=$2
 [ -f "$run_dir/domain" ] && export SPIKESERVO_DOMAIN=$(cat "$run_dir/domain")
-exec "$build_dir/bin/spikeservo" select "$source_name" --log-level error
+load_hosts
+cli select "$source_name" --log-level error

@@ -6,10 +6,16 @@
 #   deploy/up.sh fly-expert             physics, camera, expert; the expert selected
 #   deploy/up.sh fly-snn --weights W    physics, camera, expert, snn_inference flying W; the SNN selected
 #
+#   deploy/up.sh --hosts FILE ...       multi-host: placement and discovery server from FILE
+#                                       (e.g. deploy/multihost/netns-3-hosts.env; docs/deployment.md)
+#
 # Logs and pid files go to the run directory (--run-dir, $SPIKESERVO_RUN_DIR, default run/).
 # The DDS domain is $SPIKESERVO_DOMAIN (else $ROS_DOMAIN_ID, else 0). Extra arguments for one
 # service come from $SPIKESERVO_ARGS_<SERVICE>, e.g.
 #   SPIKESERVO_ARGS_PHYSICS="--set lockstep.command_deadline_s=0.05" deploy/up.sh
+# Multi-host: the service `discovery` is a Fast DDS discovery server listening on
+# $SPIKESERVO_DISCOVERY_SERVER (ip:port); SPIKESERVO_PLACE_<SERVICE>=NETNS runs a service (or
+# DISCOVERY, or CLI for the readiness check) inside a network namespace standing in for a host.
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 
@@ -17,15 +23,18 @@ timeout=20
 services=()
 profile=
 weights=
+hosts_file=
 while [ $# -gt 0 ]; do
   case "$1" in
     --run-dir) run_dir=$2; shift 2 ;;
     --timeout) timeout=$2; shift 2 ;;
     --weights) weights=$2; shift 2 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    --hosts) [ -f "$2" ] || die "no hosts file $2"
+             hosts_file=$2; set -a; source "$2"; set +a; shift 2 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     -*) die "unknown option $1" ;;
     train|fly-expert|fly-snn) profile=$1; shift ;;
-    *) is_service "$1" || die "unknown service or profile '$1' (services: ${all_services[*]}; profiles: train fly-expert fly-snn)"
+    *) is_service "$1" || die "unknown service or profile '$1' (services: ${all_services[*]} ${extra_services[*]}; profiles: train fly-expert fly-snn)"
        services+=("$1"); shift ;;
   esac
 done
@@ -42,27 +51,48 @@ case "$profile" in
   "") [ -z "$weights" ] || die "--weights goes with the fly-snn profile" ;;
 esac
 [ ${#services[@]} -gt 0 ] || services=(physics expert camera)
+# A discovery server placed on a namespace host is part of the set, and starts first.
+if [ -n "${SPIKESERVO_PLACE_DISCOVERY:-}" ] && [[ " ${services[*]} " != *" discovery "* ]]; then
+  services=(discovery "${services[@]}")
+fi
 export SPIKESERVO_RUN_DIR=$run_dir
 mkdir -p "$run_dir"
 domain_id > "$run_dir/domain"
+[ -z "$hosts_file" ] || cp "$hosts_file" "$run_dir/hosts.env"
 
+# The discovery server's command line: it listens where the clients are told to look.
+discovery_command() {
+  local addr=${SPIKESERVO_DISCOVERY_SERVER:-}
+  [[ "$addr" =~ ^([0-9.]+):([0-9]+)$ ]] || die "the discovery service needs SPIKESERVO_DISCOVERY_SERVER=ip:port, not '$addr'"
+  command -v fast-discovery-server >/dev/null || die "fast-discovery-server not found (fastdds-tools; deploy/setup.sh)"
+  cmd=(fast-discovery-server -i 0 -l "${BASH_REMATCH[1]}" -p "${BASH_REMATCH[2]}")
+}
+
+reported=()
 for svc in "${services[@]}"; do
-  bin="$build_dir/bin/spikeservo_$svc"
-  [ -x "$bin" ] || die "$bin is not built (run deploy/build.sh)"
+  if [ "$svc" = discovery ]; then
+    discovery_command
+  else
+    cmd=("$build_dir/bin/spikeservo_$svc")
+    [ -x "${cmd[0]}" ] || die "${cmd[0]} is not built (run deploy/build.sh)"
+    reported+=("$svc")  # the discovery server has no NodeStatus to wait for
+  fi
   if pid=$(live_pid "$svc"); then
     say "$svc already running (pid $pid)"
     continue
   fi
   var="SPIKESERVO_ARGS_$(echo "$svc" | tr '[:lower:]' '[:upper:]')"
   read -r -a extra <<< "${!var:-}"
-  # setsid: a service outlives the shell that started it and ignores its Ctrl-C.
-  setsid "$bin" "${extra[@]}" >"$run_dir/$svc.log" 2>&1 </dev/null &
+  place "$svc"
+  # setsid: a service outlives the shell that started it and ignores its Ctrl-C. `ip netns exec`
+  # execs the service, so the pid recorded is the service's own.
+  setsid "${host_prefix[@]}" "${cmd[@]}" "${extra[@]}" >"$run_dir/$svc.log" 2>&1 </dev/null &
   echo $! > "$run_dir/$svc.pid"
-  say "started $svc (pid $!, log $run_dir/$svc.log)"
+  say "started $svc (pid $!, log $run_dir/$svc.log${host_prefix[*]:+, netns ${host_prefix[3]}})"
 done
 
-wanted=$(IFS=,; echo "${services[*]}")
-if ! "$build_dir/bin/spikeservo" status --wait "$wanted" --timeout "$timeout" --quiet --log-level error; then
+wanted=$(IFS=,; echo "${reported[*]}")
+if [ -n "$wanted" ] && ! cli status --wait "$wanted" --timeout "$timeout" --quiet --log-level error; then
   for svc in "${services[@]}"; do
     echo "--- $run_dir/$svc.log (last lines)" >&2
     tail -n 20 "$run_dir/$svc.log" >&2 || true
@@ -70,7 +100,7 @@ if ! "$build_dir/bin/spikeservo" status --wait "$wanted" --timeout "$timeout" --
   die "services did not connect within ${timeout} s (stop them with deploy/down.sh)"
 fi
 case "$profile" in
-  fly-expert) "$build_dir/bin/spikeservo" select expert --log-level error >/dev/null ;;
-  fly-snn) "$build_dir/bin/spikeservo" select snn --log-level error >/dev/null ;;
+  fly-expert) cli select expert --log-level error >/dev/null ;;
+  fly-snn) cli select snn --log-level error >/dev/null ;;
 esac
 say "up: ${services[*]} on DDS domain $(domain_id), run dir $run_dir${profile:+ (profile $profile)}"

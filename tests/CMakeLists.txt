@@ -37,3 +37,11 @@ spikeservo_unit_test(security_service_test
   LABELS multiprocess
   TIMEOUT 180)
 add_dependencies(security_service_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert)
+
+spikeservo_unit_test(multihost_test
+  SOURCES multihost_test.cpp
+  DEPS spikeservo_test_support nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 400)
+add_dependencies(multihost_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera
+                 spikeservo_snn_inference spikeservo_snn_learner)

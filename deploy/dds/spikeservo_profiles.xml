@@ -138,38 +138,6 @@
       </rtps>
     </participant>
 
-    <!-- SECURE, multi-host: spikeservo_discovery_client plus DDS-Security, as spikeservo_secure. -->
-    <participant profile_name="spikeservo_secure_discovery_client">
-      <rtps>
-        <useBuiltinTransports>false</useBuiltinTransports>
-        <userTransports>
-          <transport_id>udp_network</transport_id>
-        </userTransports>
-        <builtin>
-          <discovery_config>
-            <discoveryProtocol>CLIENT</discoveryProtocol>
-            <discoveryServersList>
-              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
-                <metatrafficUnicastLocatorList>
-                  <locator><udpv4><address>127.0.0.1</address><port>11811</port></udpv4></locator>
-                </metatrafficUnicastLocatorList>
-              </RemoteServer>
-            </discoveryServersList>
-            <clientAnnouncementPeriod><sec>0</sec><nanosec>250000000</nanosec></clientAnnouncementPeriod>
-            <leaseDuration><sec>5</sec></leaseDuration>
-            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
-          </discovery_config>
-        </builtin>
-        <propertiesPolicy>
-          <properties>
-            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
-            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
-            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
-          </properties>
-        </propertiesPolicy>
-      </rtps>
-    </participant>
-
     <!-- Every reliable writer heartbeats every 50 ms (default 3 s): readers acknowledge on
          heartbeats, so wait_for_acknowledgments() and loss repair take at most ~50 ms. -->
 

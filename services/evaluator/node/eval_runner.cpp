@@ -120,14 +120,14 @@ class Runner {
     run.status = *finished_;
     const std::uint32_t n = finished_->steps_completed;
     const auto grace = Clock::now() + seconds_to_ms(o_.sample_grace_s);
-    while (!complete(run, n, c) && Clock::now() < grace && !rt_.shutdown->requested()) {
+    while (!complete(run, n) && Clock::now() < grace && !rt_.shutdown->requested()) {
       ws_.wait_until(grace);
       drain();
     }
     run_ = nullptr;
     save_frames(run);
     run.steps.resize(n);
-    if (!complete(run, n, c)) {
+    if (!complete(run, n)) {
       spdlog::error("episode {} ({} from pose {}): samples missing after {:.1f} s", id_, to_string(c), pose_index,
                     o_.sample_grace_s);
       return std::nullopt;
@@ -144,11 +144,13 @@ class Runner {
   }
 
  private:
-  bool complete(const EvalRun& run, std::uint32_t n, CommandSource c) const {
+  // Both controllers answer every step whichever flies (the other in the shadow), so a run is
+  // complete only with both: otherwise a shadow answer still in flight at the end would make the
+  // recorded run depend on timing.
+  bool complete(const EvalRun& run, std::uint32_t n) const {
     for (std::uint32_t k = 0; k < n; ++k) {
       const EvalStep& s = run.steps[k];
-      if (!have_state_[k] || !s.o || !s.expert_v_W) return false;
-      if (c == CommandSource::Snn && (!s.snn_v_W || !s.rate)) return false;
+      if (!have_state_[k] || !s.o || !s.expert_v_W || !s.snn_v_W || !s.rate) return false;
     }
     return true;
   }

@@ -34,6 +34,9 @@ class ServiceSet {
   [[nodiscard]] std::string log(const std::string& service) const;
   // Runs the operator CLI against this service set: `spikeservo <args>`.
   [[nodiscard]] CommandResult cli(const std::string& args, std::chrono::seconds timeout = std::chrono::seconds(120)) const;
+  // "SPIKESERVO_DOMAIN=... " and the rest of the environment the services and cli() run with, as
+  // a shell prefix for other commands run against this set (e.g. a learner).
+  [[nodiscard]] std::string env_prefix() const;
   // Stops the services now (the destructor then has nothing left to do).
   CommandResult down();
 
@@ -41,8 +44,6 @@ class ServiceSet {
   static std::filesystem::path build_dir();
 
  private:
-  // SPIKESERVO_DOMAIN=... and the rest of the environment every command of this set runs with.
-  [[nodiscard]] std::string env_prefix() const;
   DomainLease lease_;
   std::map<std::string, std::string> env_;
   std::filesystem::path run_dir_;
