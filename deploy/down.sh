@@ -41,6 +41,8 @@ for entry in "${pids[@]}"; do
   fi
 done
 for svc in "${services[@]}"; do rm -f "$run_dir/$svc.pid"; done
+# The placement went with the last service of the set.
+any_live_service || rm -f "$run_dir/hosts.env"
 
 # A killed process leaves its shared memory behind; remove what no live process holds.
 bash "$(dirname "$0")/shm_clean.sh" || true

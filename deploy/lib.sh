@@ -45,10 +45,22 @@ cli() {
   "${host_prefix[@]}" "$build_dir/bin/spikeservo" "$@"
 }
 
+# Whether any service of the run directory is still running.
+any_live_service() {
+  local f
+  for f in "$run_dir"/*.pid; do
+    [ -e "$f" ] && live_pid "$(basename "$f" .pid)" >/dev/null && return 0
+  done
+  return 1
+}
+
 # pid of a service from its pid file, if that process is still alive
 live_pid() {
   local f="$run_dir/$1.pid" pid
   [ -f "$f" ] || return 1
   pid=$(cat "$f")
-  [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && echo "$pid"
+  [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null || return 1
+  # A killed process that nobody reaped yet (a zombie) still answers kill -0, but is gone.
+  [ "$(awk '{print $3}' "/proc/$pid/stat" 2>/dev/null)" != Z ] || return 1
+  echo "$pid"
 }

@@ -25,8 +25,13 @@ case "$action" in
     [ $# -ge 1 ] && [ $# -le 250 ] || die "give 1 to 250 hosts"
     command -v ip >/dev/null || die "ip (iproute2) is not installed"
     [ "$(id -u)" -eq 0 ] || die "creating network namespaces needs root"
+    for host in "$@"; do
+      [[ "$host" =~ ^[a-zA-Z0-9_]+$ ]] && [ "$host" != hub ] || die "HOST must be [a-zA-Z0-9_]+ and not 'hub', not '$host'"
+    done
     [ -z "$(namespaces)" ] || die "namespaces ${prefix}-* exist already (deploy/netns.sh down $prefix)"
-    trap 'for ns in $(namespaces); do ip netns delete "$ns" 2>/dev/null || true; done' ERR
+    # Whatever fails half-way, nothing of this set is left behind.
+    done_ok=false
+    trap '$done_ok || for ns in $(namespaces); do ip netns delete "$ns" 2>/dev/null || true; done' EXIT
     hub="$prefix-hub"
     ip netns add "$hub"
     ip -n "$hub" link add br0 type bridge
@@ -34,7 +39,6 @@ case "$action" in
     i=0
     for host in "$@"; do
       i=$((i + 1))
-      [[ "$host" =~ ^[a-zA-Z0-9_]+$ ]] && [ "$host" != hub ] || die "HOST must be [a-zA-Z0-9_]+ and not 'hub', not '$host'"
       ns="$prefix-$host"
       ip netns add "$ns"
       # Created directly inside the namespaces: no device ever appears in this machine's network.
@@ -45,6 +49,7 @@ case "$action" in
       ip -n "$ns" link set lo up
       echo "$host $subnet.$i"
     done
+    done_ok=true
     ;;
   down)
     for ns in $(namespaces); do ip netns delete "$ns"; done

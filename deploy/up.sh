@@ -31,7 +31,7 @@ while [ $# -gt 0 ]; do
     --weights) weights=$2; shift 2 ;;
     --hosts) [ -f "$2" ] || die "no hosts file $2"
              hosts_file=$2; set -a; source "$2"; set +a; shift 2 ;;
-    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
     -*) die "unknown option $1" ;;
     train|fly-expert|fly-snn) profile=$1; shift ;;
     *) is_service "$1" || die "unknown service or profile '$1' (services: ${all_services[*]} ${extra_services[*]}; profiles: train fly-expert fly-snn)"
@@ -57,8 +57,15 @@ if [ -n "${SPIKESERVO_PLACE_DISCOVERY:-}" ] && [[ " ${services[*]} " != *" disco
 fi
 export SPIKESERVO_RUN_DIR=$run_dir
 mkdir -p "$run_dir"
+# Placement belongs to a run directory: a set started with --hosts keeps its file there (read by
+# status.sh and swap.sh); services added later to a running set join it; a new set started
+# without --hosts must not inherit a stale one.
+if [ -n "$hosts_file" ]; then
+  [ "$(realpath "$hosts_file")" = "$(realpath -m "$run_dir/hosts.env")" ] || cp "$hosts_file" "$run_dir/hosts.env"
+elif [ -f "$run_dir/hosts.env" ]; then
+  if any_live_service; then load_hosts; else rm -f "$run_dir/hosts.env"; fi
+fi
 domain_id > "$run_dir/domain"
-[ -z "$hosts_file" ] || cp "$hosts_file" "$run_dir/hosts.env"
 
 # The discovery server's command line: it listens where the clients are told to look.
 discovery_command() {
@@ -66,9 +73,18 @@ discovery_command() {
   [[ "$addr" =~ ^([0-9.]+):([0-9]+)$ ]] || die "the discovery service needs SPIKESERVO_DISCOVERY_SERVER=ip:port, not '$addr'"
   command -v fast-discovery-server >/dev/null || die "fast-discovery-server not found (fastdds-tools; deploy/setup.sh)"
   cmd=(fast-discovery-server -i 0 -l "${BASH_REMATCH[1]}" -p "${BASH_REMATCH[2]}")
+  # The spikeservo services stop by themselves when SPIKESERVO_EXIT_WITH_PID's process is gone
+  # (tests); the server cannot, so a watcher stops it (and forwards down.sh's SIGTERM).
+  if [ -n "${SPIKESERVO_EXIT_WITH_PID:-}" ]; then
+    cmd=(bash -c '"$@" & server=$!
+      trap "kill \$server 2>/dev/null; wait \$server; exit 0" TERM INT
+      while kill -0 "$SPIKESERVO_EXIT_WITH_PID" 2>/dev/null && kill -0 $server 2>/dev/null; do sleep 0.2; done
+      kill $server 2>/dev/null; wait $server' discovery-watch "${cmd[@]}")
+  fi
 }
 
 reported=()
+trap '[ $? -eq 0 ] || echo "up.sh: services started so far keep running; stop them with deploy/down.sh" >&2' EXIT
 for svc in "${services[@]}"; do
   if [ "$svc" = discovery ]; then
     discovery_command

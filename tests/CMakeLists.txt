@@ -37,6 +37,7 @@ spikeservo_unit_test(security_service_test
   LABELS multiprocess
   TIMEOUT 180)
 add_dependencies(security_service_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert)
+add_subdirectory(faults)
 
 spikeservo_unit_test(multihost_test
   SOURCES multihost_test.cpp

@@ -9,8 +9,11 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include <signal.h>
+
 #include <filesystem>
 #include <map>
+#include <sstream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,12 +28,19 @@ namespace fs = std::filesystem;
 
 const std::string kNetns = shell_quote((ServiceSet::source_dir() / "deploy" / "netns.sh").string());
 
-// Three namespaces h1, h2, h3 (plus the bridge's), created for this test process and deleted
-// on every path out of it; a stale set from a killed run with the same pid is removed first.
+// Three namespaces h1, h2, h3 (plus the bridge's), named after this test process and deleted
+// on every path out of it. Sets left by test processes that were killed (a ctest timeout) are
+// removed first: their pid no longer exists.
 class NetnsHosts {
  public:
   NetnsHosts() : prefix_("ss" + std::to_string(getpid())) {
-    (void)testing::run_command("bash " + kNetns + " down " + prefix_);
+    const auto listed = testing::run_command("ip netns list | sed -n 's/^ss\\([0-9][0-9]*\\)-.*/\\1/p' | sort -u");
+    std::istringstream pids(listed.out);
+    for (long pid = 0; pids >> pid;) {
+      if (pid == getpid() || kill(static_cast<pid_t>(pid), 0) != 0) {
+        (void)testing::run_command("bash " + kNetns + " down ss" + std::to_string(pid));
+      }
+    }
     up_ = testing::run_command("bash " + kNetns + " up " + prefix_ + " h1 h2 h3", 30s);
   }
   ~NetnsHosts() { (void)testing::run_command("bash " + kNetns + " down " + prefix_, 30s); }
@@ -65,6 +75,7 @@ struct RunResult {
   nlohmann::json summary;               // the evaluation's summary.json
   std::map<std::string, std::string> runs;  // runs/*.csv by file name
   std::string logs;                     // for failure messages
+  std::map<std::string, std::string> netns_of;  // service -> the namespace its process runs in
 };
 
 constexpr int kEpisodes = 6;
@@ -80,6 +91,11 @@ RunResult train_and_evaluate(const NetnsHosts* hosts) {
     ADD_FAILURE() << services.up_result().out << services.up_result().err << services.log("physics");
     return out;
   }
+  for (const char* svc : {"discovery", "physics", "camera", "expert", "snn_inference"}) {
+    if (services.pid(svc) <= 0) continue;
+    const auto r = testing::run_command("ip netns identify " + std::to_string(services.pid(svc)));
+    out.netns_of[svc] = r.out.empty() ? "" : r.out.substr(0, r.out.find('\n'));
+  }
   const std::string on_h3 = hosts ? hosts->on("h3") : "";
   const fs::path train = services.run_dir() / "train", eval = services.run_dir() / "eval";
   const auto learner = testing::run_command(
@@ -87,7 +103,7 @@ RunResult train_and_evaluate(const NetnsHosts* hosts) {
           std::to_string(kEpisodes) + " --dagger 0.5 --set curriculum.start_steps=" + std::to_string(kSteps) +
           " --set curriculum.end_steps=" + std::to_string(kSteps) +
           " --set snn.training.optimiser.lr=0.003 --set connect_timeout_s=30 --run-dir " + shell_quote(train.string()),
-      240s);
+      100s);  // twice 100 + 60 s stays inside the ctest TIMEOUT
   out.logs = learner.err;
   EXPECT_EQ(learner.exit_code, 0) << learner.out << learner.err;
   for (const auto& line : testing::read_jsonl(train / "train_log.jsonl")) {
@@ -102,7 +118,7 @@ RunResult train_and_evaluate(const NetnsHosts* hosts) {
       services.env_prefix() + " " + on_h3 + testing::bin_path("spikeservo") + " evaluate --weights " +
           shell_quote((train / "checkpoints" / "latest.safetensors").string()) + " --poses 1 --steps 80 --seed 9 --frames 0" +
           " --out " + shell_quote(eval.string()) + " --set connect_timeout_s=30 --set start_timeout_s=30 --set ack_timeout_s=30",
-      180s);
+      60s);
   EXPECT_EQ(evaluate.exit_code, 0) << evaluate.out << evaluate.err;
   out.summary = nlohmann::json::parse(testing::BackgroundProcess::read_text(eval / "summary.json"), nullptr, false);
   for (const auto& e : fs::directory_iterator(eval / "runs")) {
@@ -126,9 +142,14 @@ TEST(MultiHostTest, TrainingAndEvaluationAcrossThreeHostsSeeEveryStepAndMatchThe
 
   const RunResult spread = train_and_evaluate(&hosts);
   const RunResult local = train_and_evaluate(nullptr);
-  std::cout << "dropped attempts (re-run): multi-host " << spread.dropped << ", single host " << local.dropped << "\n";
+  const std::map<std::string, std::string> placed = {{"discovery", hosts.ns("h1")}, {"physics", hosts.ns("h1")},
+                                                     {"camera", hosts.ns("h2")},    {"expert", hosts.ns("h2")},
+                                                     {"snn_inference", hosts.ns("h3")}};
+  EXPECT_EQ(spread.netns_of, placed) << "each service ran on its host";
 
-  // Every step of every trained episode arrived, on both.
+  // Every step of every trained episode arrived, on both: no attempt had to be re-run.
+  EXPECT_EQ(spread.dropped, 0) << spread.logs;
+  EXPECT_EQ(local.dropped, 0) << local.logs;
   ASSERT_EQ(spread.trained.size(), static_cast<std::size_t>(kEpisodes)) << spread.logs;
   ASSERT_EQ(local.trained.size(), static_cast<std::size_t>(kEpisodes)) << local.logs;
   int snn_flown = 0;

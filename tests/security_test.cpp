@@ -95,6 +95,22 @@ TEST_F(SecureProfileTest, TheAuthorisedSystemFliesBitIdenticallyWhileAnUnauthent
   EXPECT_THAT(e["reason"].get<std::string>(), HasSubstr("no command from external"));
 }
 
+// The control for the test above: the same intruder against the default (open) profile does fly
+// the vehicle, so its failure under the secure profile is the security's doing.
+TEST_F(SecureProfileTest, WithoutTheSecureProfileTheSameIntruderFliesTheVehicle) {
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.05"}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  CommandFlood flood(services.domain(), {4245});
+  const auto external = services.cli("episode --steps 100 --seed 5 --episode-id 4245 --source external");
+  const auto e = json_line(external);
+  EXPECT_NE(e["status"], "source_lost") << external.out << external.err;
+  EXPECT_EQ(e["missed_deadlines"], 0) << "the intruder answered every step";
+  // It steers to -x, +y and down, as the flood commands: it crashes the vehicle into the floor.
+  EXPECT_LT(e["final_pos_m"][0].get<double>(), e["initial_pos_m"][0].get<double>() - 0.3) << external.out;
+  EXPECT_GT(e["final_pos_m"][1].get<double>(), e["initial_pos_m"][1].get<double>() + 0.3) << external.out;
+  EXPECT_EQ(e["status"], "crashed") << external.out;
+}
+
 TEST_F(SecureProfileTest, AServiceWithoutAGrantForItsTopicsStopsWithAClearError) {
   // The expert started under the camera's identity may not publish Command.
   ServiceSet services({"physics"}, {}, secure_env());

@@ -225,10 +225,18 @@
     </data_reader>
 
     <!-- latched: source_select, snn_weights, node_status. Only the current value matters, and a
-         node that (re)joins must get it at once (per key for node_status). -->
+         node that (re)joins must get it at once (per key for node_status). Room for 256 keys
+         (Fast DDS's default is 10): beyond 10 node names every write blocked and then failed, so
+         a few stray or hostile names could have hidden the real nodes' status. -->
     <data_writer profile_name="latched_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>8</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -242,6 +250,12 @@
     <data_reader profile_name="latched_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>256</max_samples>
+          <max_instances>256</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>8</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

@@ -3,11 +3,13 @@
 # certificate per participant, and the CA-signed governance and permissions documents that the
 # `spikeservo_secure*` DDS profiles load (docs/security.md).
 #
-#   deploy/security/make-certs.sh [--out DIR] [--days N] [--identity NAME ...]
+#   deploy/security/make-certs.sh [--out DIR] [--force] [--days N] [--identity NAME ...]
 #                                 [--learner-requests-episodes] [--operator-publishes-weights]
 #
 #   --out DIR        keystore directory (default run/security). Its private keys are secrets:
-#                    the directory is created mode 0700 and nothing in it belongs in git.
+#                    the directory is created mode 0700 and nothing in it belongs in git. A
+#                    directory that is not empty is refused (a new CA would invalidate every
+#                    certificate made from the old one) unless --force is given.
 #   --days N         validity of the certificates and permissions (default 365)
 #   --identity NAME  an extra identity with a certificate but NO grant in the permissions
 #                    document (tests use it for an authenticated participant without rights)
@@ -26,23 +28,23 @@ days=365
 extra_identities=()
 learner_requests=false
 operator_weights=false
+force=false
 die() { echo "make-certs.sh: $*" >&2; exit 1; }
+value() { [ $# -ge 2 ] && [ -n "$2" ] || die "$1 needs a value (see --help)"; }
 while [ $# -gt 0 ]; do
   case "$1" in
-    --out) out=$2; shift 2 ;;
-    --days) days=$2; shift 2 ;;
-    --identity) extra_identities+=("$2"); shift 2 ;;
+    --out) value "$@"; out=$2; shift 2 ;;
+    --days) value "$@"; days=$2; shift 2 ;;
+    --identity) value "$@"; extra_identities+=("$2"); shift 2 ;;
+    --force) force=true; shift ;;
     --learner-requests-episodes) learner_requests=true; shift ;;
     --operator-publishes-weights) operator_weights=true; shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) die "unknown argument '$1' (see --help)" ;;
   esac
 done
 command -v openssl >/dev/null || die "openssl is not installed (deploy/setup.sh installs it)"
 [[ "$days" =~ ^[1-9][0-9]*$ ]] || die "--days must be a positive whole number, not '$days'"
-for id in "${extra_identities[@]}"; do
-  [[ "$id" =~ ^[a-z0-9_]+$ ]] || die "identity names are [a-z0-9_]+, not '$id'"
-done
 
 # Who may publish what. Every authenticated participant may subscribe to every spikeservo topic
 # (observing is harmless); publishing is granted per identity, and everything else is denied.
@@ -58,28 +60,42 @@ declare -A publish=(
 $learner_requests && publish[snn_learner]+=" $t/episode_request"
 $operator_weights && publish[cli]+=" $t/snn_weights"
 granted=(physics camera expert snn_inference snn_learner cli)
+for id in "${extra_identities[@]}"; do
+  [[ "$id" =~ ^[a-z0-9_]+$ ]] || die "identity names are [a-z0-9_]+, not '$id'"
+  [[ " ${granted[*]} ca governance permissions " != *" $id "* ]] ||
+    die "--identity $id would replace a file of the keystore (it names a granted identity or a document)"
+done
 
 umask 077
-mkdir -p "$out"
-chmod 700 "$out"
+if [ -e "$out" ]; then
+  [ -d "$out" ] || die "$out exists and is not a directory"
+  if [ -n "$(ls -A "$out")" ] && ! $force; then
+    die "$out is not empty: a new CA would invalidate the certificates made from the old one (--force replaces it)"
+  fi
+else
+  mkdir -p "$out"
+  chmod 700 "$out"
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+# openssl's chatter goes to a file, shown only when the command fails.
+run() { "$@" 2>"$tmp/openssl.err" || { cat "$tmp/openssl.err" >&2; die "failed: $*"; }; }
 subject() { echo "/O=spikeservo/CN=$1"; }
 
 # ECDSA P-256 with SHA-256: the signature scheme PKI-DH supports besides RSA-2048.
-new_key() { openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:prime256v1 -out "$1" 2>/dev/null; }
+new_key() { run openssl genpkey -algorithm EC -pkeyopt ec_paramgen_curve:prime256v1 -out "$1"; }
 
 new_key "$out/ca.key.pem"
-openssl req -x509 -new -key "$out/ca.key.pem" -sha256 -days "$days" -subj "$(subject spikeservo_ca)" \
+run openssl req -x509 -new -key "$out/ca.key.pem" -sha256 -days "$days" -subj "$(subject spikeservo_ca)" \
   -addext "basicConstraints=critical,CA:TRUE" -addext "keyUsage=critical,keyCertSign,cRLSign,digitalSignature" \
   -out "$out/ca.cert.pem"
 
 for id in "${granted[@]}" "${extra_identities[@]}"; do
   new_key "$out/$id.key.pem"
-  openssl req -new -key "$out/$id.key.pem" -subj "$(subject "$id")" -out "$tmp/$id.csr"
+  run openssl req -new -key "$out/$id.key.pem" -subj "$(subject "$id")" -out "$tmp/$id.csr"
   printf 'basicConstraints=CA:FALSE\nkeyUsage=critical,digitalSignature,keyAgreement\n' > "$tmp/ext"
-  openssl x509 -req -in "$tmp/$id.csr" -CA "$out/ca.cert.pem" -CAkey "$out/ca.key.pem" -set_serial "0x$(openssl rand -hex 8)" \
-    -days "$days" -sha256 -extfile "$tmp/ext" -out "$out/$id.cert.pem" 2>/dev/null
+  run openssl x509 -req -in "$tmp/$id.csr" -CA "$out/ca.cert.pem" -CAkey "$out/ca.key.pem" -set_serial "0x$(openssl rand -hex 8)" \
+    -days "$days" -sha256 -extfile "$tmp/ext" -out "$out/$id.cert.pem"
 done
 
 not_before=$(date -u -d '-1 day' +%Y-%m-%dT%H:%M:%S)
@@ -156,7 +172,7 @@ TAIL
 } > "$out/permissions.xml"
 
 for doc in governance permissions; do
-  openssl smime -sign -text -in "$out/$doc.xml" -out "$out/$doc.p7s" \
+  run openssl smime -sign -text -in "$out/$doc.xml" -out "$out/$doc.p7s" \
     -signer "$out/ca.cert.pem" -inkey "$out/ca.key.pem"
 done
 chmod 600 "$out"/*.key.pem

@@ -3,6 +3,7 @@
 #include "spikeservo/common/logging.hpp"
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/common/process_tuning.hpp"
+#include "spikeservo/dds/security.hpp"
 
 #include <signal.h>
 #include <spdlog/spdlog.h>
@@ -25,7 +26,7 @@ NodeRuntime make_node_runtime(const ServiceOptions& options) {
   rt.participant.profile = resolve_dds_profile(options.dds_profile);
   rt.participant.profiles_file = dds_profiles_file();
   rt.participant.name = "spikeservo/" + options.node;
-  rt.participant.identity = options.node;
+  rt.participant.identity = node_security_identity(options.node);
   spdlog::info("starting on DDS domain {} (profile {})", rt.participant.domain_id, rt.participant.profile);
   if (const char* env = std::getenv("SPIKESERVO_EXIT_WITH_PID"); env != nullptr && *env != '\0') {
     const pid_t watched = static_cast<pid_t>(std::atol(env));

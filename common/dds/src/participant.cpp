@@ -7,11 +7,14 @@
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <spdlog/spdlog.h>
 
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <mutex>
 #include <set>
+#include <vector>
 #include <stdexcept>
 
 namespace spikeservo::dds {
@@ -41,7 +44,11 @@ void apply_discovery_server_env(fdds::DomainParticipantQos& qos) {
   auto& discovery = qos.wire_protocol().builtin.discovery_config;
   if (discovery.discoveryProtocol != eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT) return;
   const char* env = std::getenv("SPIKESERVO_DISCOVERY_SERVER");
-  if (env == nullptr || *env == '\0') return;
+  if (env == nullptr || *env == '\0') {
+    spdlog::warn("SPIKESERVO_DISCOVERY_SERVER is not set: looking for the discovery server at the profile's "
+                 "placeholder address (127.0.0.1:11811)");
+    return;
+  }
   const std::string text(env);
   const auto colon = text.rfind(':');
   if (colon == std::string::npos || discovery.m_DiscoveryServers.empty()) {
@@ -57,6 +64,33 @@ void apply_discovery_server_env(fdds::DomainParticipantQos& qos) {
   auto& server = discovery.m_DiscoveryServers.front();
   server.metatrafficUnicastLocatorList.clear();
   server.metatrafficUnicastLocatorList.push_back(locator);
+}
+
+// Fast DDS gives a new participant the lowest id whose shared-memory ports no live process
+// listens on, so a service restarted after a SIGKILL took over its dead predecessor's ports. Its
+// peers, still holding those ports from before, then intermittently never delivered to it
+// (measured in the fault suite: a restarted camera got no State, a restarted physics no Command,
+// for minutes). An id whose port files do not exist at all makes the peers open the ports afresh.
+// Among the first free ids one is picked by pid, so two processes starting at once rarely collide.
+int fresh_shm_participant_id(int domain_id) {
+  constexpr int kMaxId = 119;  // 7411 + 250 d + 2 id stays inside domain d's 250 ports
+  std::vector<int> free_ids;
+  for (int id = 0; id <= kMaxId && free_ids.size() < 8; ++id) {
+    const int meta_port = 7400 + 250 * domain_id + 10 + 2 * id;
+    std::error_code ec;
+    const bool used = std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(meta_port), ec) ||
+                      std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(meta_port + 1), ec);
+    if (!used) free_ids.push_back(id);
+  }
+  if (free_ids.empty()) return -1;  // Fast DDS's own choice
+  return free_ids[static_cast<std::size_t>(getpid()) % free_ids.size()];
+}
+
+bool uses_shared_memory(const fdds::DomainParticipantQos& qos) {
+  for (const auto& t : qos.transport().user_transports) {
+    if (std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(t)) return true;
+  }
+  return qos.transport().use_builtin_transports;
 }
 
 bool uses_security(const fdds::DomainParticipantQos& qos) {
@@ -93,6 +127,9 @@ Participant::Participant(const ParticipantOptions& options)
   if (!options.name.empty()) qos.name(options.name);
   apply_discovery_server_env(qos);
   security_identity_ = apply_security_files(qos, options);
+  if (qos.wire_protocol().participant_id < 0 && uses_shared_memory(qos)) {
+    qos.wire_protocol().participant_id = fresh_shm_participant_id(options.domain_id);
+  }
   participant_ = factory->create_participant(options.domain_id, qos);
   if (participant_ == nullptr) {
     throw std::runtime_error("cannot create DDS participant on domain " + std::to_string(options.domain_id) +

@@ -39,8 +39,8 @@ std::vector<std::pair<std::string, std::string>> security_file_properties(const 
   return out;
 }
 
-std::filesystem::path resolve_security_dir(const std::filesystem::path& fallback) {
-  const std::string dir = env_or("SPIKESERVO_SECURITY_DIR", fallback.string());
+std::filesystem::path resolve_security_dir(const std::filesystem::path& given) {
+  const std::string dir = given.empty() ? env_or("SPIKESERVO_SECURITY_DIR", "") : given.string();
   if (dir.empty()) {
     throw std::invalid_argument(
         "this DDS profile uses DDS-Security: set SPIKESERVO_SECURITY_DIR to a keystore made by "
@@ -49,13 +49,15 @@ std::filesystem::path resolve_security_dir(const std::filesystem::path& fallback
   return dir;
 }
 
-std::string resolve_security_identity(const std::string& fallback) {
-  std::string identity = env_or("SPIKESERVO_SECURITY_IDENTITY", fallback);
+std::string resolve_security_identity(const std::string& given) {
+  std::string identity = given.empty() ? env_or("SPIKESERVO_SECURITY_IDENTITY", "") : given;
   if (identity.empty()) {
     throw std::invalid_argument("this DDS profile uses DDS-Security, but the participant has no identity "
                                 "(set SPIKESERVO_SECURITY_IDENTITY)");
   }
   return identity;
 }
+
+std::string node_security_identity(const std::string& node) { return env_or("SPIKESERVO_SECURITY_IDENTITY", node); }
 
 }  // namespace spikeservo::dds

@@ -5,6 +5,7 @@
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/testing/domain_lease.hpp"
 #include "spikeservo/testing/keystore.hpp"
+#include "spikeservo/testing/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <spikeservo/msg/CommandPubSubTypes.h>
@@ -26,6 +27,10 @@ namespace fs = std::filesystem;
 class SecurityTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    // These tests choose every keystore and identity themselves; a developer's exported
+    // variables (docs/security.md's quick start) must not stand in for a missing one.
+    unsetenv("SPIKESERVO_SECURITY_DIR");
+    unsetenv("SPIKESERVO_SECURITY_IDENTITY");
     keystore_ = new testing::Keystore("--identity intruder");
     foreign_ = new testing::Keystore();
   }
@@ -142,12 +147,17 @@ TEST_F(SecurityTest, ACertificateFromAnotherCaIsNotAuthenticated) {
   Writer<wire::CommandPubSubType> rogue(rogue_expert, std::string(topics::kCommand), qos::kStream);
   EXPECT_FALSE(deliver(rogue, reader, 3s).has_value()) << "a command signed by a foreign CA reached physics";
   EXPECT_EQ(reader.matched_count(), 0);
+  // The same reader does take commands from our own expert: the rogue's silence is the CA's doing.
+  Participant expert(secure("expert"));
+  Writer<wire::CommandPubSubType> writer(expert, std::string(topics::kCommand), qos::kStream);
+  EXPECT_TRUE(deliver(writer, reader, 10s).has_value());
+  EXPECT_EQ(reader.matched_count(), 1);
 }
 
 TEST_F(SecurityTest, EditedPermissionsFailTheSignatureCheck) {
   // Copy the keystore and grant the camera Command by editing the signed document's text.
-  char tmpl[] = "/tmp/spikeservo-keystore-edit-XXXXXX";
-  const fs::path dir = mkdtemp(tmpl);
+  const testing::TempDir copy("spikeservo-keystore-edit");
+  const fs::path& dir = copy.path();
   fs::copy(keystore_->dir(), dir, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
   std::ifstream in(dir / "permissions.p7s");
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -158,8 +168,6 @@ TEST_F(SecurityTest, EditedPermissionsFailTheSignatureCheck) {
   text.replace(at, from.size(), "<topic>rt/spikeservo/command</topic>");
   std::ofstream(dir / "permissions.p7s") << text;
   EXPECT_THROW({ Participant p(secure("camera", dir)); }, std::runtime_error);
-  std::error_code ec;
-  fs::remove_all(dir, ec);
 }
 
 }  // namespace

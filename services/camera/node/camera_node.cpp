@@ -1,6 +1,7 @@
 #include "camera_node.hpp"
 
 #include "spikeservo/camera/camera_pipeline.hpp"
+#include "spikeservo/camera/episode_seeds.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/node_status_reporter.hpp"
@@ -62,22 +63,26 @@ class CameraNode {
   void take_statuses() {
     wire::EpisodeStatus m;
     while (status_reader_.take(m)) {
-      if (m.event() == wire::EpisodeStatus_Constants::EVENT_STARTED) seeds_[m.episode_id()] = m.seed();
+      if (m.event() == wire::EpisodeStatus_Constants::EVENT_STARTED) seeds_.started(m.episode_id(), m.seed());
     }
-    while (seeds_.size() > 64) seeds_.erase(seeds_.begin());
   }
 
   // The episode seed comes with physics's STARTED status; State(0) may overtake it (another topic),
-  // so wait for it briefly. Without it, the episode id seeds the noise (logged).
+  // so wait for it briefly. Without it, the episode id seeds the noise (logged). After a wait that
+  // timed out, States of unannounced episodes do not wait until the next STARTED (EpisodeSeeds).
   std::uint64_t seed_for(std::uint32_t episode_id) {
     const auto deadline = Clock::now() + 1s;
     for (;;) {
       take_statuses();
-      if (auto it = seeds_.find(episode_id); it != seeds_.end()) return it->second;
-      if (Clock::now() >= deadline || shutdown_.requested()) break;
+      if (const auto seed = seeds_.find(episode_id)) return *seed;
+      if (!seeds_.worth_waiting() || Clock::now() >= deadline || shutdown_.requested()) break;
       seed_ws_.wait_until(deadline);
     }
-    spdlog::warn("no EpisodeStatus(STARTED) for episode {}: seeding the camera with the episode id", episode_id);
+    if (seeds_.worth_waiting()) seeds_.missed();
+    if (++unseeded_ <= 10 || unseeded_ % 1000 == 0) {
+      spdlog::warn("no EpisodeStatus(STARTED) for episode {}: seeding the camera with the episode id{}", episode_id,
+                   unseeded_ == 10 ? " (logged every 1000th from now on)" : "");
+    }
     return episode_id;
   }
 
@@ -161,7 +166,8 @@ class CameraNode {
   wire::State state_msg_;
   wire::CameraImage image_msg_;
   cv::Mat small_;
-  std::map<std::uint32_t, std::uint64_t> seeds_;
+  EpisodeSeeds seeds_;
+  std::uint64_t unseeded_ = 0;
   std::uint32_t episode_id_ = 0;
   std::uint64_t frames_ = 0;
   std::uint64_t invalid_ = 0;

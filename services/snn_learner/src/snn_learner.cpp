@@ -7,7 +7,9 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cstdlib>
 #include <sstream>
 #include <stdexcept>
@@ -255,8 +257,12 @@ SnnWeightsUpdate SnnLearner::publish() {
   published_episodes_ = trainer_.episodes();
   std::vector<std::uint8_t> blob =
       snn::encode_weights(config_.snn.model, trainer_.params(), {{"run.episodes_trained", std::to_string(trainer_.episodes())}});
-  std::filesystem::create_directories(checkpoint_dir());
-  snn::write_file_atomic(published_path(version_), blob);
+  try {
+    std::filesystem::create_directories(checkpoint_dir());
+    snn::write_file_atomic(published_path(version_), blob);
+  } catch (const std::exception& e) {
+    throw_write_failure("write the weights to publish", e);
+  }
   return snn::make_weights_packet(std::move(blob), version_, static_cast<std::uint32_t>(trainer_.episodes()),
                                   fmt::format("snn_learner seed {} after {} episodes", config_.seed, trainer_.episodes()));
 }
@@ -273,16 +279,26 @@ SnnWeightsUpdate SnnLearner::announce() {
 
 void SnnLearner::checkpoint() {
   if (current_) throw std::logic_error("SnnLearner::checkpoint during an attempt");
-  std::filesystem::create_directories(checkpoint_dir());
-  log_.flush();
-  snn::save_training_checkpoint(checkpoint_dir() / "training_state.safetensors", trainer_,
-                                {{"run.plan", plan_identity()},
-                                 {"run.next_index", std::to_string(planner_.next_index())},
-                                 {"run.rng", rng_text(planner_.rng_state())},
-                                 {"run.weights_version", std::to_string(version_)},
-                                 {"run.handled", std::to_string(handled_)},
-                                 {"run.dropped", std::to_string(dropped_)}});
-  snn::save_weights(checkpoint_dir() / "latest.safetensors", config_.snn.model, trainer_.params());
+  // Each file is written whole to a temporary and renamed (write_file_atomic), so a failure (a
+  // full disk) leaves the previous checkpoint in place. The log goes first: a checkpoint never
+  // counts an episode whose log line did not reach the disk (an ofstream that failed once
+  // drops every later line silently, so its state is checked here).
+  try {
+    std::filesystem::create_directories(checkpoint_dir());
+    if (log_.is_open() && !log_.flush()) {
+      throw std::runtime_error(fmt::format("{}: write failed: {}", log_path().string(), std::strerror(errno)));
+    }
+    snn::save_training_checkpoint(checkpoint_dir() / "training_state.safetensors", trainer_,
+                                  {{"run.plan", plan_identity()},
+                                   {"run.next_index", std::to_string(planner_.next_index())},
+                                   {"run.rng", rng_text(planner_.rng_state())},
+                                   {"run.weights_version", std::to_string(version_)},
+                                   {"run.handled", std::to_string(handled_)},
+                                   {"run.dropped", std::to_string(dropped_)}});
+    snn::save_weights(checkpoint_dir() / "latest.safetensors", config_.snn.model, trainer_.params());
+  } catch (const std::exception& e) {
+    throw_write_failure("checkpoint", e);
+  }
   // Only the published version the checkpoint names is needed on resume.
   for (const auto& e : std::filesystem::directory_iterator(checkpoint_dir())) {
     const std::string name = e.path().filename().string();
@@ -291,6 +307,12 @@ void SnnLearner::checkpoint() {
       std::filesystem::remove(e.path(), ec);
     }
   }
+}
+
+void SnnLearner::throw_write_failure(std::string_view what, const std::exception& e) const {
+  throw std::runtime_error(fmt::format("cannot {} after {} episodes: {}; {} still holds the previous checkpoint "
+                                       "(continue with --resume once there is room)",
+                                       what, handled_, e.what(), checkpoint_dir().string()));
 }
 
 void SnnLearner::write_record() {

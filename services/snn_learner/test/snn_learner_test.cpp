@@ -351,6 +351,26 @@ TEST_F(SnnLearnerTest, ResumeRefusesAMissingCheckpointOrAnotherPlan) {
   EXPECT_THROW(b.resume(), snn::CheckpointError);
 }
 
+// A full disk under the log (here /dev/full): the checkpoint refuses to count an episode whose
+// log line never reached the disk, says so, and writes nothing.
+TEST_F(SnnLearnerTest, ALogThatCannotBeWrittenStopsTheCheckpointWithAClearMessage) {
+  LearnerConfig cfg = small_config(dir_, 3);
+  SnnLearner l(cfg, TaskConfig{});
+  std::filesystem::create_directories(dir_);
+  std::filesystem::create_symlink("/dev/full", l.log_path());
+  l.start_fresh();
+  EpisodeRecorder r;
+  try {
+    run(l, r, 1);
+    FAIL() << "the checkpoint went ahead without its log line";
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("cannot checkpoint after 1 episodes"));
+    EXPECT_THAT(e.what(), HasSubstr(l.log_path().string() + ": write failed: No space left on device"));
+    EXPECT_THAT(e.what(), HasSubstr("--resume"));
+  }
+  EXPECT_FALSE(std::filesystem::exists(l.checkpoint_dir() / "training_state.safetensors"));
+}
+
 TEST(ProgressLine, ShowsCountsAndAStepWeightedEta) {
   Progress p{250, 1000, 1000.0, 3000.0, 60.0};
   const std::string line = format_progress(p, "loss 0.1");

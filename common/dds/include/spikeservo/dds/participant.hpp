@@ -22,9 +22,9 @@ struct ParticipantOptions {
   std::string profile = "spikeservo_local";
   std::filesystem::path profiles_file;  // empty: spikeservo::dds_profiles_file()
   std::string name;                     // participant name shown to discovery tools
-  // Secure profiles only (spikeservo_secure*): whose certificate and grants to use (a node's
-  // name, e.g. "physics"), and the keystore. SPIKESERVO_SECURITY_IDENTITY and
-  // SPIKESERVO_SECURITY_DIR override them; see spikeservo/dds/security.hpp.
+  // Secure profiles only (spikeservo_secure): whose certificate and grants to use (a node's
+  // name, e.g. "physics"), and the keystore. When empty, SPIKESERVO_SECURITY_IDENTITY and
+  // SPIKESERVO_SECURITY_DIR supply them; see spikeservo/dds/security.hpp.
   std::string identity;
   std::filesystem::path security_dir;
 };

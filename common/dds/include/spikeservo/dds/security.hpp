@@ -18,10 +18,14 @@ namespace spikeservo::dds {
 std::vector<std::pair<std::string, std::string>> security_file_properties(const std::filesystem::path& dir,
                                                                           const std::string& identity);
 
-// The keystore directory and identity a participant uses: the SPIKESERVO_SECURITY_DIR and
-// SPIKESERVO_SECURITY_IDENTITY environment variables win over the given defaults (the identity
-// default is the node name). Throws std::invalid_argument when either ends up empty.
-std::filesystem::path resolve_security_dir(const std::filesystem::path& fallback);
-std::string resolve_security_identity(const std::string& fallback);
+// The keystore directory and identity a participant uses: the given value when it is set (a
+// program's explicit choice wins), else the SPIKESERVO_SECURITY_DIR / SPIKESERVO_SECURITY_IDENTITY
+// environment variable. Throws std::invalid_argument when neither is set.
+std::filesystem::path resolve_security_dir(const std::filesystem::path& given);
+std::string resolve_security_identity(const std::string& given);
+
+// A service's identity: SPIKESERVO_SECURITY_IDENTITY when set (to run a node under another
+// certificate), else its node name.
+std::string node_security_identity(const std::string& node);
 
 }  // namespace spikeservo::dds

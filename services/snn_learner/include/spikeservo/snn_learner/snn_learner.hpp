@@ -20,10 +20,12 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <string>
+#include <string_view>
 
 namespace spikeservo::learner {
 
@@ -104,6 +106,9 @@ class SnnLearner {
 
  private:
   void write_record();
+  // A checkpoint or weights file could not be written (a full disk): says what, and that the
+  // previous checkpoint is still there to resume from.
+  [[noreturn]] void throw_write_failure(std::string_view what, const std::exception& e) const;
   [[nodiscard]] std::string plan_identity() const;
   [[nodiscard]] std::filesystem::path published_path(std::uint32_t version) const;
 

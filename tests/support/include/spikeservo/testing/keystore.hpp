@@ -3,6 +3,7 @@
 // removed on destruction. Tests and benchmarks make their own: nothing secret is committed.
 
 #include "spikeservo/testing/subprocess.hpp"
+#include "spikeservo/testing/temp_dir.hpp"
 
 #include <filesystem>
 #include <string>
@@ -13,16 +14,15 @@ class Keystore {
  public:
   // `make_certs_args` go to make-certs.sh, e.g. "--identity intruder".
   explicit Keystore(const std::string& make_certs_args = "");
-  ~Keystore();
   Keystore(const Keystore&) = delete;
   Keystore& operator=(const Keystore&) = delete;
 
   [[nodiscard]] bool ok() const { return result_.exit_code == 0; }
   [[nodiscard]] const CommandResult& result() const { return result_; }
-  [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+  [[nodiscard]] const std::filesystem::path& dir() const { return dir_.path(); }
 
  private:
-  std::filesystem::path dir_;
+  TempDir dir_{"spikeservo-keystore"};
   CommandResult result_;
 };
 

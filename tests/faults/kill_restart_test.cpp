@@ -1,0 +1,153 @@
+// Fault suite, SIGKILL: each service in turn is killed mid-episode during a short DAgger training
+// (physics waiting for the camera, as in deploy/train.sh), restarted with deploy/up.sh, and the
+// run resumed. What must hold: no other process died, the episode in flight ended with a clear
+// status, every episode trained before the kill is still in the log unchanged, and the run
+// trains every planned episode.
+
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/snn/snn_checkpoint.hpp"
+#include "spikeservo/testing/service_control.hpp"
+#include "spikeservo/testing/service_set.hpp"
+#include "spikeservo/testing/test_client.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <set>
+
+namespace spikeservo {
+namespace {
+
+using namespace std::chrono_literals;
+using ::testing::HasSubstr;
+using testing::ServiceSet;
+using testing::TestClient;
+using testing::shell_quote;
+
+constexpr std::uint32_t kEpisodes = 8, kSteps = 60;
+const std::vector<std::string> kSet{"physics", "camera", "expert", "snn_inference"};
+// A short deadline, so a dead source is noticed in 25 x 0.1 s; paced so a kill lands mid-episode.
+const std::map<std::string, std::string> kArgs{
+    {"physics", "--set lockstep.await_features=true --set lockstep.command_deadline_s=0.1 "
+                "--set lockstep.max_steps_per_s=200"}};
+
+// Retries enough that a restart of any service fits in them: no planned episode is skipped.
+std::string learner_command(const std::filesystem::path& dir, bool resume) {
+  return testing::bin_path("spikeservo_snn_learner") + " --episodes " + std::to_string(kEpisodes) + " --dagger 0.5" +
+         " --set curriculum.start_steps=" + std::to_string(kSteps) + " --set curriculum.end_steps=" + std::to_string(kSteps) +
+         " --set snn.training.optimiser.lr=0.003 --set max_attempts=20 --set episode_timeout_s=5" +
+         " --set connect_timeout_s=30 --run-dir " + shell_quote(dir.string()) + (resume ? " --resume" : "");
+}
+
+std::vector<nlohmann::json> trained(const std::vector<nlohmann::json>& log) {
+  std::vector<nlohmann::json> out;
+  for (const auto& l : log) {
+    if (l["trained"].get<bool>()) out.push_back(l);
+  }
+  return out;
+}
+
+class FaultSuiteKill : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(FaultSuiteKill, KillingItMidTrainingAndRestartingItLosesNoCompletedEpisode) {
+  const std::string victim = GetParam();
+  ServiceSet services(kSet, kArgs);
+  ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3)) << "camera, expert, the test";
+  const auto dir = services.run_dir() / "train";
+  const auto env = services.env_prefix() + " ";
+  std::map<std::string, pid_t> pids;
+  for (const auto& s : kSet) pids[s] = services.pid(s);
+
+  auto learner = std::make_unique<testing::BackgroundProcess>(env + learner_command(dir, false), services.run_dir() / "l1.out",
+                                                              services.run_dir() / "l1.err");
+  // Mid-episode: a State past step 10 of an episode after the second one is in the log.
+  std::optional<VehicleState> in_flight;
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (!in_flight && std::chrono::steady_clock::now() < deadline && learner->running()) {
+    const auto s = client.next_state(1000ms);
+    if (s && !s->terminal && s->step >= 10 && s->step < kSteps - 20 &&
+        testing::read_jsonl(dir / "train_log.jsonl").size() >= 2) {
+      in_flight = s;
+    }
+  }
+  ASSERT_TRUE(in_flight) << "training never got going: " << learner->err();
+  const auto before = trained(testing::read_jsonl(dir / "train_log.jsonl"));
+  if (victim == "snn_learner") {
+    learner->kill_now();
+  } else {
+    ASSERT_TRUE(testing::sigkill(pids[victim]));
+  }
+  std::cout << "[fault] SIGKILL " << victim << " at episode " << in_flight->episode_id << " step " << in_flight->step
+            << " with " << before.size() << " episodes trained\n";
+  ::testing::Test::RecordProperty("faults_injected", 1);
+  for (const auto& [svc, pid] : pids) {
+    if (svc != victim) {
+      EXPECT_TRUE(testing::alive(pid)) << svc << " died with " << victim << ":\n" << services.log(svc);
+    }
+  }
+
+  // Restart: deploy/up.sh starts what is not running; a killed learner resumes from its checkpoint.
+  if (victim != "snn_learner") {
+    const auto up = testing::start_services(services, kSet, kArgs);
+    ASSERT_EQ(up.exit_code, 0) << up.out << up.err;
+    EXPECT_THAT(up.out, HasSubstr("started " + victim));
+  }
+  // The episode in flight ends with a clear status (physics's own, unless physics was the victim).
+  if (victim != "physics") {
+    const auto done = client.finished(in_flight->episode_id, 30s);
+    ASSERT_TRUE(done) << "no EpisodeStatus(FINISHED) for the episode in flight";
+    std::cout << "[fault] episode in flight ended " << to_string(done->outcome) << ": " << done->reason << "\n";
+    if (victim == "snn_learner" || victim == "camera") {
+      EXPECT_EQ(done->outcome, EpisodeOutcome::Completed);
+    }
+  }
+  int code = victim == "snn_learner" ? 137 : learner->wait(120s);
+  if (code != 0) {
+    // The learner may stop rather than wait (physics gone): it says why and how to go on.
+    if (victim != "snn_learner") {
+      EXPECT_THAT(learner->err(), HasSubstr("--resume")) << "exit " << code;
+      std::cout << "[fault] the learner stopped (exit " << code << "); resuming\n";
+    }
+    learner = std::make_unique<testing::BackgroundProcess>(env + learner_command(dir, true), services.run_dir() / "l2.out",
+                                                           services.run_dir() / "l2.err");
+    code = learner->wait(120s);
+    EXPECT_THAT(learner->err(), HasSubstr("resumed"));
+  }
+  ASSERT_EQ(code, 0) << learner->out() << learner->err() << "\n--- physics\n" << services.log("physics")
+                     << "\n--- expert\n" << services.log("expert") << "\n--- snn_inference\n"
+                     << services.log("snn_inference") << "\n--- camera\n" << services.log("camera");
+
+  const auto log = testing::read_jsonl(dir / "train_log.jsonl");
+  const auto after = trained(log);
+  std::set<std::uint32_t> indexes;
+  for (const auto& l : after) EXPECT_TRUE(indexes.insert(l["index"].get<std::uint32_t>()).second) << "trained twice: " << l.dump();
+  EXPECT_EQ(indexes.size(), kEpisodes) << "every planned episode trained, none skipped";
+  ASSERT_GE(after.size(), before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    EXPECT_EQ(after[i], before[i]) << "an episode trained before the kill changed or went missing";
+  }
+  std::size_t dropped = 0;
+  for (const auto& l : log) {
+    if (!l["trained"].get<bool>()) {
+      ++dropped;
+      EXPECT_FALSE(l["dropped"].get<std::string>().empty()) << l.dump();
+      std::cout << "[fault] dropped attempt: " << l["dropped"].get<std::string>() << "\n";
+    }
+  }
+  ::testing::Test::RecordProperty("dropped_attempts", static_cast<int>(dropped));
+  ::testing::Test::RecordProperty("lost_episodes", static_cast<int>(kEpisodes - indexes.size()));
+  EXPECT_NO_THROW(snn::load_weights(dir / "checkpoints" / "latest.safetensors"));
+  for (const auto& s : kSet) {
+    EXPECT_TRUE(testing::alive(services.pid(s))) << s << " is not running at the end:\n" << services.log(s);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(EachService, FaultSuiteKill,
+                         ::testing::Values("physics", "camera", "expert", "snn_inference", "snn_learner"),
+                         [](const auto& p) { return p.param; });
+
+}  // namespace
+}  // namespace spikeservo
