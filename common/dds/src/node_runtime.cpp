@@ -27,6 +27,11 @@ NodeRuntime make_node_runtime(const ServiceOptions& options) {
   rt.participant.profiles_file = dds_profiles_file();
   rt.participant.name = "spikeservo/" + options.node;
   rt.participant.identity = node_security_identity(options.node);
+  // A service restarted after a SIGKILL must not take over its predecessor's ports (its peers
+  // could stay deaf to it). The short-lived CLI keeps Fast DDS's choice: with fresh ports for it
+  // too, a `spikeservo status` right after the expert was SIGKILLed once found no physics within
+  // 45 s (physics still pushing to the dead expert's ports, which nobody took over).
+  rt.participant.fresh_shm_ports = options.node != "cli";
   spdlog::info("starting on DDS domain {} (profile {})", rt.participant.domain_id, rt.participant.profile);
   if (const char* env = std::getenv("SPIKESERVO_EXIT_WITH_PID"); env != nullptr && *env != '\0') {
     const pid_t watched = static_cast<pid_t>(std::atol(env));

@@ -127,7 +127,7 @@ Participant::Participant(const ParticipantOptions& options)
   if (!options.name.empty()) qos.name(options.name);
   apply_discovery_server_env(qos);
   security_identity_ = apply_security_files(qos, options);
-  if (qos.wire_protocol().participant_id < 0 && uses_shared_memory(qos)) {
+  if (options.fresh_shm_ports && qos.wire_protocol().participant_id < 0 && uses_shared_memory(qos)) {
     qos.wire_protocol().participant_id = fresh_shm_participant_id(options.domain_id);
   }
   participant_ = factory->create_participant(options.domain_id, qos);

@@ -27,6 +27,9 @@ struct ParticipantOptions {
   // SPIKESERVO_SECURITY_DIR supply them; see spikeservo/dds/security.hpp.
   std::string identity;
   std::filesystem::path security_dir;
+  // On shared memory, take a participant id whose ports were never used (participant.cpp says
+  // why). Long-lived services want it; the short-lived CLI does not (spikeservo/dds/node_runtime).
+  bool fresh_shm_ports = true;
 };
 
 class Participant {
