@@ -6,6 +6,7 @@
 #include "spikeservo/snn/snn_checkpoint.hpp"
 #include "spikeservo/snn/snn_weights_packet.hpp"
 #include "spikeservo/testing/domain_lease.hpp"
+#include "spikeservo/testing/service_control.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/test_client.hpp"
 
@@ -47,30 +48,6 @@ nlohmann::json json_line(const CommandResult& r) {
   return j;
 }
 
-std::vector<nlohmann::json> jsonl(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::vector<nlohmann::json> out;
-  for (std::string l; std::getline(in, l);) {
-    auto j = nlohmann::json::parse(l, nullptr, false);  // a line being written is skipped
-    if (!j.is_discarded()) out.push_back(std::move(j));
-  }
-  return out;
-}
-
-std::vector<std::uint8_t> bytes_of(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-std::string bin(const std::string& name) { return shell_quote((ServiceSet::build_dir() / "bin" / name).string()); }
-
-// The same environment the services run in: domain, run dir, exit-with-test.
-std::string env_of(const ServiceSet& s) {
-  return "SPIKESERVO_DOMAIN=" + std::to_string(s.domain()) + " SPIKESERVO_RUN_DIR=" + shell_quote(s.run_dir().string()) +
-         " SPIKESERVO_EXIT_WITH_PID=" + std::to_string(getpid()) + " ";
-}
-
-
 // Short, fast-learning training runs for tests: the paper's lr (1e-4) needs hundreds of episodes.
 std::string learner_args(std::uint32_t episodes, std::uint32_t steps, const std::filesystem::path& run_dir) {
   return " --episodes " + std::to_string(episodes) + " --set curriculum.start_steps=" + std::to_string(steps) +
@@ -82,12 +59,12 @@ TEST(SnnServicesTest, ShortTrainingLowersTheLossPublishesWeightsAndInferencePick
   ServiceSet services({"physics", "camera", "expert", "snn_inference"}, {{"physics", kPhysicsArgs}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   const auto dir = services.run_dir() / "train";
-  const auto r = testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(30, 100, dir),
+  const auto r = testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(30, 100, dir),
                                       180s);
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("30/30 100%")) << "the progress line reaches the end";
 
-  const auto log = jsonl(dir / "train_log.jsonl");
+  const auto log = testing::read_jsonl(dir / "train_log.jsonl");
   ASSERT_EQ(log.size(), 30U);
   double first = 0, last = 0;
   for (int i = 0; i < 30; ++i) {
@@ -125,7 +102,7 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
-  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
                       {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=50"},
                        {"snn_inference", "--weights " + weights.string()}});
@@ -178,33 +155,33 @@ TEST(SnnServicesTest, ALearnerKilledMidRunAndResumedEndsWithTheWeightsOfAnUninte
   // the previous one, so the resumed run depends on inference's deterministic swaps too.
   const std::string args = " --dagger 0.5 --set snn.training.optimiser.lr=0.003";
   const auto full = services.run_dir() / "full", cut = services.run_dir() / "cut";
-  const auto a = testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(10, 60, full) + args, 120s);
+  const auto a = testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(10, 60, full) + args, 120s);
   ASSERT_EQ(a.exit_code, 0) << a.err;
 
   // Started in the background; killed once 4 episodes are in the log.
   const auto pid_file = services.run_dir() / "learner.pid";
-  const auto start = testing::run_command(env_of(services) + "sh -c " +
-                                          shell_quote(bin("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
+  const auto start = testing::run_command((services.env_prefix() + " ") + "sh -c " +
+                                          shell_quote(testing::bin_path("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
                                                       " >/dev/null 2>&1 & echo $! > " + shell_quote(pid_file.string())));
   ASSERT_EQ(start.exit_code, 0);
   pid_t pid = -1;
   std::ifstream(pid_file) >> pid;
   ASSERT_GT(pid, 0);
   const auto deadline = std::chrono::steady_clock::now() + 60s;
-  while (std::chrono::steady_clock::now() < deadline && jsonl(cut / "train_log.jsonl").size() < 4) {
+  while (std::chrono::steady_clock::now() < deadline && testing::read_jsonl(cut / "train_log.jsonl").size() < 4) {
     std::this_thread::sleep_for(5ms);
   }
   ASSERT_EQ(kill(pid, SIGKILL), 0);
   while (kill(pid, 0) == 0) std::this_thread::sleep_for(5ms);
-  ASSERT_LT(jsonl(cut / "train_log.jsonl").size(), 10U) << "killed before the end";
+  ASSERT_LT(testing::read_jsonl(cut / "train_log.jsonl").size(), 10U) << "killed before the end";
 
-  const auto b = testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
+  const auto b = testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
                                           " --resume",
                                       120s);
   ASSERT_EQ(b.exit_code, 0) << b.err;
   EXPECT_THAT(b.err, HasSubstr("resumed"));
-  const auto wa = bytes_of(full / "checkpoints" / "latest.safetensors");
-  const auto wb = bytes_of(cut / "checkpoints" / "latest.safetensors");
+  const auto wa = testing::read_bytes(full / "checkpoints" / "latest.safetensors");
+  const auto wb = testing::read_bytes(cut / "checkpoints" / "latest.safetensors");
   ASSERT_FALSE(wa.empty());
   EXPECT_TRUE(wa == wb) << "final weights differ from the uninterrupted run";
   // A dropped attempt (a sample late on a loaded machine) is re-run with the same plan, so only
@@ -220,7 +197,7 @@ TEST(SnnServicesTest, ALearnerKilledMidRunAndResumedEndsWithTheWeightsOfAnUninte
     }
     return out;
   };
-  const auto la = trained(jsonl(full / "train_log.jsonl")), lb = trained(jsonl(cut / "train_log.jsonl"));
+  const auto la = trained(testing::read_jsonl(full / "train_log.jsonl")), lb = trained(testing::read_jsonl(cut / "train_log.jsonl"));
   ASSERT_EQ(la.size(), 10U);
   ASSERT_EQ(lb.size(), 10U);
   int snn_flown = 0;
@@ -237,13 +214,13 @@ TEST(SnnServicesTest, CorruptWeightsAreRejectedClearlyAndTheOldWeightsKeepFlying
   char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto good = wdir / "good.safetensors", bad = wdir / "bad.safetensors";
-  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 4 --out " + shell_quote(good.string())).exit_code, 0);
-  auto blob = bytes_of(good);
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 4 --out " + shell_quote(good.string())).exit_code, 0);
+  auto blob = testing::read_bytes(good);
   blob.resize(blob.size() / 2);  // truncated
   std::ofstream(bad, std::ios::binary).write(reinterpret_cast<const char*>(blob.data()), static_cast<std::streamsize>(blob.size()));
 
   // A corrupt file at start: exit 2, one clear line, no service left running.
-  const auto start = testing::run_command(bin("spikeservo_snn_inference") + " --domain 0 --weights " + shell_quote(bad.string()), 30s);
+  const auto start = testing::run_command(testing::bin_path("spikeservo_snn_inference") + " --domain 0 --weights " + shell_quote(bad.string()), 30s);
   EXPECT_EQ(start.exit_code, 2) << start.err;
   EXPECT_THAT(start.err, HasSubstr(bad.string()));
 
@@ -265,7 +242,7 @@ TEST(SnnServicesTest, CorruptWeightsAreRejectedClearlyAndTheOldWeightsKeepFlying
   EXPECT_EQ(pub.exit_code, 2) << pub.out << pub.err;
   EXPECT_THAT(pub.err, HasSubstr(bad.string()));
   // A corrupt message on the topic: a flipped bit under a stale CRC.
-  auto packet = snn::make_weights_packet(bytes_of(good), 9, 0, "corrupt");
+  auto packet = snn::make_weights_packet(testing::read_bytes(good), 9, 0, "corrupt");
   packet.blob[packet.blob.size() / 2] ^= 0x01;
   ASSERT_TRUE(client.publish_weights(packet));
   const auto after = fly(502);
@@ -280,7 +257,7 @@ TEST(SnnServicesTest, KillingSnnInferenceWhileItFliesEndsTheEpisodeAsSourceLostW
   char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
-  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
                       {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=200 --set lockstep.command_deadline_s=0.02"},
                        {"snn_inference", "--weights " + weights.string()}});
@@ -325,7 +302,7 @@ TEST(SnnServicesTest, PerStepDaggerMixesBothSourcesInOneEpisodeAndStillTrainsOnE
   ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));
   const auto dir = services.run_dir() / "dagger";
   auto learner = std::async(std::launch::async, [&] {
-    return testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(3, 80, dir) +
+    return testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(3, 80, dir) +
                                     " --dagger 0.5 --set dagger.mode=step",
                                 120s);
   });
@@ -346,7 +323,7 @@ TEST(SnnServicesTest, PerStepDaggerMixesBothSourcesInOneEpisodeAndStillTrainsOnE
     EXPECT_EQ(sources, (std::set<CommandSource>{CommandSource::Expert, CommandSource::Snn})) << "episode " << id;
   }
   EXPECT_EQ(watchdog_steps, 0U) << "every scheduled source answered in time";
-  const auto log = jsonl(dir / "train_log.jsonl");
+  const auto log = testing::read_jsonl(dir / "train_log.jsonl");
   ASSERT_EQ(log.size(), 3U);
   for (const auto& l : log) {
     EXPECT_TRUE(l["trained"].get<bool>()) << l.dump();
@@ -360,7 +337,7 @@ TEST(SnnServicesTest, ALearnerWithoutPhysicsFailsClearlyAfterItsConnectTimeout) 
   char tmpl[] = "/tmp/spikeservo-learner-XXXXXX";
   const std::filesystem::path dir = mkdtemp(tmpl);
   const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " " +
-                                          bin("spikeservo_snn_learner") + " --set connect_timeout_s=1 --run-dir " +
+                                          testing::bin_path("spikeservo_snn_learner") + " --set connect_timeout_s=1 --run-dir " +
                                           shell_quote(dir.string()),
                                       30s);
   EXPECT_EQ(r.exit_code, 1);
@@ -384,7 +361,7 @@ TEST(SnnServicesTest, TheFlySnnProfileStartsTheSetWithTheWeightsAndSelectsTheSnn
   char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
-  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 6 --out " + shell_quote(weights.string())).exit_code, 0);
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 6 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"fly-snn", "--weights", weights.string()});
   ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
   EXPECT_THAT(services.up_result().out, HasSubstr("profile fly-snn"));
@@ -409,7 +386,7 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   char tmpl[] = "/tmp/spikeservo-weights-XXXXXX";
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
-  ASSERT_EQ(testing::run_command(bin("spikeservo-snn") + " init --seed 2 --out " + shell_quote(weights.string())).exit_code, 0);
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 2 --out " + shell_quote(weights.string())).exit_code, 0);
   // A frame on (nearly) every step, so that the evaluator's choice of frames does not depend on timing.
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
                       {{"physics", kPhysicsArgs}, {"camera", "--set image.max_rate_hz=1000"}});
@@ -457,7 +434,7 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   for (const auto& e : std::filesystem::directory_iterator(out / "frames")) {
     const std::string name = e.path().filename().string();
     EXPECT_EQ(name.rfind("pose000_", 0), 0U) << name;
-    const auto png = bytes_of(e.path());
+    const auto png = testing::read_bytes(e.path());
     ASSERT_GT(png.size(), 1000U) << name;
     EXPECT_EQ(std::string(png.begin() + 1, png.begin() + 4), "PNG") << name;
     frame_steps[name.substr(8, name.find("_step") - 8)].push_back(std::stoi(name.substr(name.find("_step") + 5)));
@@ -478,7 +455,7 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   const char* figures[] = {"fig2_trajectory", "fig3_tracking_error", "fig4_position", "fig5_commands",
                            "fig6_jerk",       "fig7_spike_rate",     "fig8_random_poses"};
   for (const char* name : figures) {
-    const auto png = bytes_of(out / "figures" / (std::string(name) + ".png"));
+    const auto png = testing::read_bytes(out / "figures" / (std::string(name) + ".png"));
     ASSERT_GT(png.size(), 1000U) << name;
     EXPECT_EQ(std::string(png.begin() + 1, png.begin() + 4), "PNG") << name;
   }
@@ -534,7 +511,7 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("| success (final error < 0.1 m, no crash) |"));
   EXPECT_THAT(r.out, HasSubstr("report: " + (dir / "eval" / "report.html").string()));
-  EXPECT_EQ(jsonl(dir / "train" / "train_log.jsonl").size(), 4U);
+  EXPECT_EQ(testing::read_jsonl(dir / "train" / "train_log.jsonl").size(), 4U);
   EXPECT_TRUE(std::filesystem::exists(dir / "train" / "checkpoints" / "latest.safetensors"));
   EXPECT_GT(std::filesystem::file_size(dir / "eval" / "report.html"), 10000U);
   // Every service it started is gone: no process left with this test's domain in its environment
@@ -566,11 +543,11 @@ TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenc
   const auto w = snn::load_weights(dir / "train" / "checkpoints" / "latest.safetensors");
   EXPECT_DOUBLE_EQ(w.model.output_decay, 0.0);
   EXPECT_EQ(w.model.v_max_mps, Eigen::Vector3d(0.35, 0.35, 0.25));
-  for (const auto& l : jsonl(dir / "train" / "train_log.jsonl")) {
+  for (const auto& l : testing::read_jsonl(dir / "train" / "train_log.jsonl")) {
     EXPECT_EQ(l["snn_steps"].get<int>(), 0) << "behavioural cloning only: the expert flies every step";
   }
   // The training section the learner ran with, as its checkpoint records it: the paper's loss.
-  const auto state = bytes_of(dir / "train" / "checkpoints" / "training_state.safetensors");
+  const auto state = testing::read_bytes(dir / "train" / "checkpoints" / "training_state.safetensors");
   const std::string header(state.begin(), state.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(state.size(), 65536)));
   for (const char* key : {"rate_penalty: episode", "rate_high: 0.18", "jerk_weight: 0.02", "rate_weight: 0.01"}) {
     EXPECT_THAT(header, HasSubstr(key));
@@ -584,10 +561,10 @@ TEST(SnnServicesTest, ALearnerWhosePhysicsDiesStopsWithAnErrorInsteadOfSkippingT
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   const auto dir = services.run_dir() / "orphan";
   auto learner = std::async(std::launch::async, [&] {
-    return testing::run_command(env_of(services) + bin("spikeservo_snn_learner") + learner_args(50, 100, dir), 120s);
+    return testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(50, 100, dir), 120s);
   });
   const auto deadline = std::chrono::steady_clock::now() + 60s;
-  while (std::chrono::steady_clock::now() < deadline && jsonl(dir / "train_log.jsonl").size() < 3) {
+  while (std::chrono::steady_clock::now() < deadline && testing::read_jsonl(dir / "train_log.jsonl").size() < 3) {
     std::this_thread::sleep_for(10ms);
   }
   ASSERT_EQ(kill(services.pid("physics"), SIGKILL), 0);
@@ -595,7 +572,7 @@ TEST(SnnServicesTest, ALearnerWhosePhysicsDiesStopsWithAnErrorInsteadOfSkippingT
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_THAT(r.err, HasSubstr("physics"));
   EXPECT_THAT(r.err, HasSubstr("--resume"));
-  const auto log = jsonl(dir / "train_log.jsonl");
+  const auto log = testing::read_jsonl(dir / "train_log.jsonl");
   EXPECT_LT(log.size(), 10U) << "it stopped; it did not skip through the remaining plans";
   for (const auto& l : log) {
     EXPECT_EQ(l.value("dropped", "").find("skipped"), std::string::npos) << "no plan was given up: " << l.dump();
