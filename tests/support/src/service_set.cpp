@@ -24,15 +24,20 @@ ServiceSet::ServiceSet(std::vector<std::string> services, std::map<std::string, 
     : env_(std::move(env)) {
   char tmpl[] = "/tmp/spikeservo-test-run-XXXXXX";
   run_dir_ = mkdtemp(tmpl);
+  up_ = up(services, args);
+}
+
+CommandResult ServiceSet::up(const std::vector<std::string>& services, const std::map<std::string, std::string>& args,
+                             const std::string& up_options) const {
   std::string cmd = env_prefix();
   for (const auto& [svc, a] : args) {
     std::string upper = svc;
     for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     cmd += " SPIKESERVO_ARGS_" + upper + "=" + shell_quote(a);
   }
-  cmd += " bash " + shell_quote((source_dir() / "deploy" / "up.sh").string());
+  cmd += " bash " + shell_quote((source_dir() / "deploy" / "up.sh").string()) + " " + up_options;
   for (const auto& s : services) cmd += " " + s;
-  up_ = run_command(cmd, std::chrono::seconds(60));
+  return run_command(cmd, std::chrono::seconds(60));
 }
 
 ServiceSet::~ServiceSet() {

@@ -25,19 +25,10 @@ namespace spikeservo::testing {
 
 inline std::string bin_path(const std::string& name) { return shell_quote((ServiceSet::build_dir() / "bin" / name).string()); }
 
-// deploy/up.sh for `services` into the set's run dir: starts what is not running (a restart
-// after a kill) and returns once they are connected; `args` as for ServiceSet.
+// deploy/up.sh for `services` of a running set (ServiceSet::up), with a 40 s readiness timeout.
 inline CommandResult start_services(const ServiceSet& set, const std::vector<std::string>& services,
                                     const std::map<std::string, std::string>& args = {}) {
-  std::string cmd = set.env_prefix();
-  for (const auto& [svc, a] : args) {
-    std::string upper = svc;
-    for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-    cmd += " SPIKESERVO_ARGS_" + upper + "=" + shell_quote(a);
-  }
-  cmd += " bash " + shell_quote((ServiceSet::source_dir() / "deploy" / "up.sh").string()) + " --timeout 40";
-  for (const auto& s : services) cmd += " " + s;
-  return run_command(cmd, std::chrono::seconds(60));
+  return set.up(services, args, "--timeout 40");
 }
 
 inline bool alive(pid_t pid) { return pid > 0 && kill(pid, 0) == 0; }

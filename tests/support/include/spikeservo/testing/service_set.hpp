@@ -34,6 +34,11 @@ class ServiceSet {
   [[nodiscard]] std::string log(const std::string& service) const;
   // Runs the operator CLI against this service set: `spikeservo <args>`.
   [[nodiscard]] CommandResult cli(const std::string& args, std::chrono::seconds timeout = std::chrono::seconds(120)) const;
+  // deploy/up.sh for `services` into this set's run dir, with `args` as for the constructor: starts
+  // what is not running (a restart after a kill) and returns once they are connected.
+  [[nodiscard]] CommandResult up(const std::vector<std::string>& services,
+                                 const std::map<std::string, std::string>& args = {},
+                                 const std::string& up_options = "") const;
   // "SPIKESERVO_DOMAIN=... " and the rest of the environment the services and cli() run with, as
   // a shell prefix for other commands run against this set (e.g. a learner).
   [[nodiscard]] std::string env_prefix() const;
