@@ -104,7 +104,10 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   const auto weights = wdir / "w.safetensors";
   ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
-                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=50"},
+                      // 25 steps/s: the operator's CLI, started at step 20, has 5 s to join and
+                      // deliver before step 150 (at 50 steps/s a loaded CI machine once took
+                      // longer than the whole 4 s episode).
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=25"},
                        {"snn_inference", "--weights " + weights.string()}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   TestClient client(services.domain());
@@ -119,13 +122,16 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
                             [&] { return services.cli("episode --steps 200 --seed 8 --episode-id 4242 --source expert" + kCliPatience); });
   std::vector<VehicleState> states;
   std::uint32_t asked_at = 0;
+  double select_took_s = 0;
   while (auto s = client.next_state()) {
     if (s->episode_id != 4242) continue;
     states.push_back(*s);
     if (s->terminal) break;
     if (s->step == kSwitchAt) {
       asked_at = s->step;
+      const auto t0 = std::chrono::steady_clock::now();
       const auto sel = services.cli("select snn" + kCliPatience);
+      select_took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       ASSERT_EQ(sel.exit_code, 0) << sel.err;
     }
   }
@@ -137,7 +143,8 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   // One handover to the SNN after the request, one back exactly at kBackAt.
   std::uint32_t first_snn = 0;
   while (first_snn < kSteps && states[first_snn].active_source != CommandSource::Snn) ++first_snn;
-  ASSERT_LT(first_snn, kBackAt) << "the SNN never took over";
+  ASSERT_LT(first_snn, kBackAt) << "the SNN never took over; `select snn` took " << select_took_s
+                                << " s\n--- physics log\n" << services.log("physics");
   EXPECT_GT(first_snn, asked_at);
   for (std::uint32_t k = 0; k < kSteps; ++k) {
     const CommandSource want = k < first_snn ? CommandSource::Expert : k < kBackAt ? CommandSource::Snn : CommandSource::Expert;
@@ -511,7 +518,13 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("| success (final error < 0.1 m, no crash) |"));
   EXPECT_THAT(r.out, HasSubstr("report: " + (dir / "eval" / "report.html").string()));
-  EXPECT_EQ(testing::read_jsonl(dir / "train" / "train_log.jsonl").size(), 4U);
+  const auto text = [&](const char* name) {
+    const auto bytes = testing::read_bytes(dir / "train" / name);
+    return std::string(bytes.begin(), bytes.end());
+  };
+  // One line per attempt: a fifth means an attempt was re-run (each line says why it was dropped).
+  EXPECT_EQ(testing::read_jsonl(dir / "train" / "train_log.jsonl").size(), 4U)
+      << text("train_log.jsonl") << "\n--- snn_learner.log\n" << text("snn_learner.log");
   EXPECT_TRUE(std::filesystem::exists(dir / "train" / "checkpoints" / "latest.safetensors"));
   EXPECT_GT(std::filesystem::file_size(dir / "eval" / "report.html"), 10000U);
   // Every service it started is gone: no process left with this test's domain in its environment

@@ -6,6 +6,7 @@
 
 #include <stdexcept>
 #include <thread>
+#include <vector>
 
 namespace spikeservo::dds {
 
@@ -101,6 +102,28 @@ bool ReaderBase::take_raw(void* sample) {
     if (info.valid_data) return true;  // skip dispose/unregister notifications
   }
   return false;
+}
+
+bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
+                              std::chrono::milliseconds limit) {
+  auto counts = [&] {
+    std::vector<int> c;
+    c.reserve(endpoints.size());
+    for (const EndpointInfo* e : endpoints) c.push_back(e->matched_count());
+    return c;
+  };
+  const auto give_up = std::chrono::steady_clock::now() + limit;
+  auto last = counts();
+  auto still_since = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - still_since < settle) {
+    if (std::chrono::steady_clock::now() >= give_up) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (auto now = counts(); now != last) {
+      last = std::move(now);
+      still_since = std::chrono::steady_clock::now();
+    }
+  }
+  return true;
 }
 
 }  // namespace spikeservo::dds

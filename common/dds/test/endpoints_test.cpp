@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <functional>
 #include <memory>
 
 namespace spikeservo::dds {
@@ -87,6 +88,39 @@ TEST_F(EndpointsTest, LatchedValueReachesALateJoiner) {
   ASSERT_TRUE(received);
   EXPECT_EQ(got.source(), 3) << "only the newest value is latched";
   EXPECT_FALSE(reader.take(got));
+}
+
+// An endpoint whose matched count is whatever `count` says at the moment it is asked.
+class FakeEndpoint final : public EndpointInfo {
+ public:
+  explicit FakeEndpoint(std::function<int()> count) : count_(std::move(count)) {}
+  [[nodiscard]] const std::string& topic_name() const override { return topic_; }
+  [[nodiscard]] bool is_writer() const override { return false; }
+  [[nodiscard]] int matched_count() const override { return count_(); }
+
+ private:
+  std::function<int()> count_;
+  std::string topic_ = "rt/test/fake";
+};
+
+TEST(SettledMatchesTest, AMatchDuringTheWindowRestartsIt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const FakeEndpoint still([] { return 1; });
+  const FakeEndpoint late([&] { return std::chrono::steady_clock::now() - t0 < 200ms ? 1 : 2; });
+  ASSERT_TRUE(wait_for_settled_matches({&still, &late}, 300ms, 5s));
+  const auto took = std::chrono::steady_clock::now() - t0;
+  EXPECT_GE(took, 500ms) << "the second match at 200 ms starts a new 300 ms window";
+  EXPECT_LT(took, 3s);
+}
+
+TEST(SettledMatchesTest, EndpointsThatNeverSettleGiveUpAtTheLimit) {
+  int n = 0;
+  const FakeEndpoint churning([&] { return ++n; });
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(wait_for_settled_matches({&churning}, 300ms, 400ms));
+  const auto took = std::chrono::steady_clock::now() - t0;
+  EXPECT_GE(took, 400ms);
+  EXPECT_LT(took, 3s);
 }
 
 TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {

@@ -120,12 +120,18 @@ class LearnerNode {
     };
     const Need needs[] = {{"physics (EpisodeRequest reader)", [&] { return request_writer_.matched_count() > 0; }},
                           {"physics (EpisodeStatus writer)", [&] { return status_reader_.matched_count() > 0; }},
-                          {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }},
-                          {"a command source (Command writer)", [&] { return command_reader_.matched_count() > 0; }}};
+                          {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }}};
     std::vector<Need> all(std::begin(needs), std::end(needs));
     // With DAgger the SNN flies from the first planned episode on: snn_inference must have the
-    // announced weights before that episode's request, so it has to be matched first.
-    if (learner_.config().dagger.beta > 0.0) {
+    // announced weights before that episode's request, so it has to be matched first. Every step
+    // needs the expert's command (the target), so its writer must be matched too, not just any
+    // Command writer: with snn_inference's matched first, the first episode's opening commands
+    // would be lost and the attempt re-run (the Command topic keeps no history).
+    const bool dagger = learner_.config().dagger.beta > 0.0;
+    const int command_writers = dagger ? 2 : 1;
+    all.push_back({dagger ? "the expert and snn_inference (two Command writers)" : "the expert (Command writer)",
+                   [&, command_writers] { return command_reader_.matched_count() >= command_writers; }});
+    if (dagger) {
       all.push_back({"snn_inference (SnnWeights reader; needed for DAgger)",
                      [&] { return weights_writer_.matched_count() > 0; }});
     }
@@ -143,7 +149,9 @@ class LearnerNode {
         drain();
       }
     }
-    return true;
+    dds::wait_for_settled_matches({&request_writer_, &status_reader_, &features_reader_, &command_reader_, &weights_writer_},
+                                  dds::kMatchSettle, 5s);
+    return !shutdown_.requested();
   }
 
   // Requests one attempt and collects its samples until physics reports the end and every step

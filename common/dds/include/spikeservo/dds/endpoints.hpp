@@ -9,6 +9,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include <chrono>
+#include <initializer_list>
 #include <string>
 #include <string_view>
 
@@ -92,5 +93,16 @@ class Reader final : public ReaderBase {
   // Takes the next valid sample into `out`; false when none is left.
   bool take(Msg& out) { return take_raw(&out); }
 };
+
+// A match seen from one side: the remote endpoint learns of this one in the same discovery
+// exchange, but on a loaded machine a moment later, and a volatile writer that has not matched a
+// reader yet never sends it what it writes meanwhile. Returns once no endpoint's matched count
+// has changed for `settle` (false when `limit` passed first). Run it after the wait for the
+// endpoints a run needs and before the run's first request.
+bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
+                              std::chrono::milliseconds limit);
+// Long enough for the other side of a discovery exchange on a loaded 2-core machine (it takes a
+// few milliseconds when idle), short against a run's connect.
+inline constexpr std::chrono::milliseconds kMatchSettle{500};
 
 }  // namespace spikeservo::dds
