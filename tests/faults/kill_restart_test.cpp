@@ -13,6 +13,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <iostream>
 #include <set>
 
@@ -142,6 +143,72 @@ TEST_P(FaultSuiteKill, KillingItMidTrainingAndRestartingItLosesNoCompletedEpisod
   EXPECT_NO_THROW(snn::load_weights(dir / "checkpoints" / "latest.safetensors"));
   for (const auto& s : kSet) {
     EXPECT_TRUE(testing::alive(services.pid(s))) << s << " is not running at the end:\n" << services.log(s);
+  }
+}
+
+// SIGKILL of snn_inference while an evaluation flies its second pose: the evaluation stops with
+// a message that says where and what to do, leaves the first pose's runs, writes no summary
+// (nor keeps an earlier one); after a restart the same evaluation records those runs again
+// byte for byte and completes.
+constexpr std::uint32_t kEvalSteps = 200;  // 1 s a run at 200 steps/s: the kill lands in pose 2
+
+TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproducesTheRecordedRuns) {
+  ServiceSet services(kSet, kArgs);
+  ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3)) << "camera, expert, the test";
+  const auto weights = services.run_dir() / "w.safetensors";
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 6 --out " + shell_quote(weights.string())).exit_code, 0);
+  const auto first = services.run_dir() / "eval1", again = services.run_dir() / "eval2";
+  std::filesystem::create_directories(first);
+  std::ofstream(first / "summary.json") << "{\"from\": \"an earlier evaluation\"}\n";
+  const auto evaluate = [&](const std::filesystem::path& out) {
+    return services.env_prefix() + " " + testing::bin_path("spikeservo") + " evaluate --weights " + shell_quote(weights.string()) +
+           " --poses 3 --steps " + std::to_string(kEvalSteps) + " --seed 4 --out " + shell_quote(out.string()) +
+           " --set connect_timeout_s=30";
+  };
+  testing::BackgroundProcess eval(evaluate(first), services.run_dir() / "e1.out", services.run_dir() / "e1.err");
+  // Mid-run of the second pose: pose 0's runs are written and a later episode is past step 10.
+  const auto pose0_snn = first / "runs" / "pose000_snn.csv";
+  std::optional<VehicleState> in_flight;
+  std::uint32_t pose0_episode = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (!in_flight && std::chrono::steady_clock::now() < deadline && eval.running()) {
+    const auto s = client.next_state(1000ms);
+    if (!s) continue;
+    if (!std::filesystem::exists(pose0_snn)) {
+      pose0_episode = s->episode_id;
+    } else if (s->episode_id != pose0_episode && !s->terminal && s->step >= 10 && s->step < kEvalSteps / 2) {
+      in_flight = s;
+    }
+  }
+  ASSERT_TRUE(in_flight) << "the evaluation never reached its second pose: " << eval.err();
+  ASSERT_TRUE(testing::sigkill(services.pid("snn_inference")));
+  ::testing::Test::RecordProperty("faults_injected", 1);
+  std::cout << "[fault] SIGKILL snn_inference during evaluation episode " << in_flight->episode_id << " step "
+            << in_flight->step << "\n";
+
+  EXPECT_EQ(eval.wait(90s), 3) << eval.out() << eval.err();
+  EXPECT_THAT(eval.err(), HasSubstr("evaluation stopped at pose 2 of 3"));
+  EXPECT_THAT(eval.err(), HasSubstr("run the evaluation again"));
+  EXPECT_FALSE(std::filesystem::exists(first / "summary.json")) << "no summary of runs that did not all fly";
+  EXPECT_FALSE(std::filesystem::exists(first / "summary.md"));
+  for (const char* run : {"pose000_expert.csv", "pose000_snn.csv"}) EXPECT_TRUE(std::filesystem::exists(first / "runs" / run)) << run;
+  EXPECT_FALSE(std::filesystem::exists(first / "runs" / "pose001_snn.csv"));
+  for (const auto& s : kSet) {
+    if (s != "snn_inference") {
+      EXPECT_TRUE(testing::alive(services.pid(s))) << s << " died:\n" << services.log(s);
+    }
+  }
+
+  const auto up = testing::start_services(services, kSet, kArgs);
+  ASSERT_EQ(up.exit_code, 0) << up.out << up.err;
+  EXPECT_THAT(up.out, HasSubstr("started snn_inference"));
+  testing::BackgroundProcess rerun(evaluate(again), services.run_dir() / "e2.out", services.run_dir() / "e2.err");
+  ASSERT_EQ(rerun.wait(120s), 0) << rerun.out() << rerun.err();
+  EXPECT_TRUE(std::filesystem::exists(again / "summary.json"));
+  for (const char* run : {"pose000_expert.csv", "pose000_snn.csv"}) {
+    EXPECT_EQ(testing::read_bytes(again / "runs" / run), testing::read_bytes(first / "runs" / run)) << run;
   }
 }
 

@@ -306,8 +306,10 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
     std::fprintf(stderr, "spikeservo: snn_inference did not acknowledge the weights\n");
     return 3;
   }
+  // An earlier evaluation's results in the same directory are not this one's: a summary left
+  // beside a run that stops half-way would describe other runs.
+  for (const char* stale : {"runs", "frames", "summary.json", "summary.md"}) std::filesystem::remove_all(o.out / stale);
   std::filesystem::create_directories(o.out / "runs");
-  std::filesystem::remove_all(o.out / "frames");  // an earlier evaluation's frames are not this one's
   EvalConfig cfg;
   cfg.network.proj_hidden = model.proj_hidden;
   cfg.network.neurons = model.neurons;
@@ -322,7 +324,14 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
                                    pose.p_W.y(), pose.p_W.z());
     for (CommandSource c : {CommandSource::Expert, CommandSource::Snn}) {
       auto run = runner.fly(i, seed, pose, c, version);
-      if (!run) return 3;
+      if (!run) {
+        std::fprintf(stderr,
+                     "spikeservo: evaluation stopped at pose %u of %u (the %s run could not be recorded, see above); "
+                     "the runs recorded so far are in %s and no summary was written. Check the services "
+                     "(spikeservo status) and run the evaluation again: its runs are deterministic\n",
+                     i + 1, o.poses, std::string(to_string(c)).c_str(), (o.out / "runs").string().c_str());
+        return 3;
+      }
       const RunMetrics m = compute_metrics(*run, world.task.target_W, cfg);
       line += fmt::format("  {} {} {:.1f} cm", to_string(c), m.outcome, 100 * m.final_error_m);
       write_csv(o.out / "runs" / fmt::format("pose{:03d}_{}.csv", i, to_string(c)), *run);

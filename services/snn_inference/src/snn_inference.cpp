@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
 #include <exception>
 
 namespace spikeservo::snn_inference {
@@ -111,7 +112,13 @@ std::optional<SnnAnswer> SnnInference::step(const FeatureVector& f) {
   at_episode_start_ = false;
   if (!policy_) return std::nullopt;
 
-  const snn::ObsVec<float> o = Eigen::Map<const snn::ObsVec<float>>(f.o.data());
+  snn::ObsVec<float> o = Eigen::Map<const snn::ObsVec<float>>(f.o.data());
+  if (!o.allFinite()) {
+    // The camera's own rule for a feature it cannot compute: 0. A NaN let into the LIF state
+    // would stay there, and every later command of the episode would be NaN (physics rejects those).
+    o = o.unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0F; });
+    ++nonfinite_observations_;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const snn::SnnStep<float> s = policy_->step(o);
   const auto t1 = std::chrono::steady_clock::now();

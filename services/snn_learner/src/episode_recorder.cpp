@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace spikeservo::learner {
 
@@ -47,7 +48,8 @@ void EpisodeRecorder::begin(std::uint32_t episode_id, std::uint32_t num_steps) {
 }
 
 bool EpisodeRecorder::add_features(const FeatureVector& f) {
-  if (f.episode_id != episode_id_ || f.step >= num_steps_ || have_features_[f.step]) {
+  const bool finite = std::all_of(f.o.begin(), f.o.end(), [](float v) { return std::isfinite(v); });
+  if (f.episode_id != episode_id_ || f.step >= num_steps_ || have_features_[f.step] || !finite) {
     ++ignored_;
     return false;
   }
@@ -60,7 +62,7 @@ bool EpisodeRecorder::add_features(const FeatureVector& f) {
 
 bool EpisodeRecorder::add_command(const VelocityCommand& c) {
   if (c.source != CommandSource::Expert || c.episode_id != episode_id_ || c.step >= num_steps_ ||
-      have_command_[c.step]) {
+      have_command_[c.step] || !c.v_W.allFinite()) {
     ++ignored_;
     return false;
   }

@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 namespace spikeservo::learner {
 namespace {
@@ -158,6 +159,26 @@ TEST(EpisodeRecorder, DetectsEveryMissingSampleAndIgnoresForeignOnes) {
   EXPECT_NEAR(r.camera_time_s(10), 10e-3, 1e-12);
   r.begin(6, 4);
   EXPECT_FALSE(r.complete(4)) << "begin() forgets the previous episode";
+}
+
+TEST(EpisodeRecorder, NonFiniteSamplesAreIgnoredAndTheGenuineOnesForThatStepStillCount) {
+  EpisodeRecorder r(4);
+  r.begin(5, 2);
+  FeatureVector nan_obs = features(5, 0);
+  nan_obs.o[3] = std::numeric_limits<float>::quiet_NaN();
+  VelocityCommand inf_cmd = expert_cmd(5, 1);
+  inf_cmd.v_W.y() = std::numeric_limits<double>::infinity();
+  EXPECT_TRUE(r.add_features(features(5, 1)));
+  EXPECT_TRUE(r.add_command(expert_cmd(5, 0)));
+  EXPECT_FALSE(r.add_features(nan_obs));
+  EXPECT_FALSE(r.add_command(inf_cmd));
+  EXPECT_EQ(r.ignored(), 2U);
+  EXPECT_EQ(*r.missing(2), "missing Features for 1 step (first: 0), and expert Commands for 1 step (first: 1)");
+  EXPECT_TRUE(r.add_features(features(5, 0)));
+  EXPECT_TRUE(r.add_command(expert_cmd(5, 1)));
+  EXPECT_TRUE(r.complete(2));
+  EXPECT_TRUE(r.observations(2).allFinite());
+  EXPECT_TRUE(r.targets(2).allFinite());
 }
 
 class SnnLearnerTest : public ::testing::Test {

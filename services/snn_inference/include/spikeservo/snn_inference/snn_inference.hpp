@@ -84,6 +84,7 @@ class SnnInference {
 
   // Answers one Features sample (a boundary first if the rules above say so), whether the marker
   // is visible or not and even if f.valid is false (the observation is then as given: zeros).
+  // A non-finite observation component is flown as 0 and counted (nonfinite_observations()).
   // nullopt when no weights have been loaded yet. Allocation-free except at a boundary.
   std::optional<SnnAnswer> step(const FeatureVector& f);
 
@@ -92,6 +93,8 @@ class SnnInference {
   [[nodiscard]] const std::optional<WeightsInfo>& pending() const { return pending_info_; }
   [[nodiscard]] std::optional<std::uint32_t> episode_id() const { return episode_; }
   [[nodiscard]] const SnnInferenceConfig& config() const { return config_; }
+  // Features samples that held a NaN or an infinity (since construction).
+  [[nodiscard]] std::uint64_t nonfinite_observations() const { return nonfinite_observations_; }
   // The policy's LIF state (for tests); requires has_weights().
   [[nodiscard]] const snn::SnnPolicy<float>& policy() const { return *policy_; }
 
@@ -106,6 +109,7 @@ class SnnInference {
   std::optional<WeightsInfo> pending_info_;
   std::optional<std::uint32_t> episode_;
   bool at_episode_start_ = false;  // a boundary happened and no Features were stepped since
+  std::uint64_t nonfinite_observations_ = 0;
 };
 
 }  // namespace spikeservo::snn_inference

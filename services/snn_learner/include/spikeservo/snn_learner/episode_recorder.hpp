@@ -1,7 +1,8 @@
 #pragma once
 // Collects one episode's training data as it streams in: Features(k) from the camera and the
-// expert's Command(k) for every step k. Samples of other episodes, other sources and duplicates
-// are counted and ignored. Whether every step arrived is checked against the step count physics
+// expert's Command(k) for every step k. Samples of other episodes, other sources, duplicates and
+// non-finite values are counted and ignored (one NaN trained on would turn every weight NaN, and
+// a later genuine sample for that step is still taken). Whether every step arrived is checked against the step count physics
 // reports at the end; an incomplete episode is never handed to the trainer.
 
 #include "spikeservo/common/types.hpp"
@@ -25,7 +26,8 @@ class EpisodeRecorder {
   explicit EpisodeRecorder(std::uint32_t capacity = 600);
 
   void begin(std::uint32_t episode_id, std::uint32_t num_steps);
-  // False when the sample was ignored (another episode, a step out of range, a duplicate).
+  // False when the sample was ignored (another episode, a step out of range, a duplicate, a
+  // non-finite observation or velocity).
   bool add_features(const FeatureVector& f);
   bool add_command(const VelocityCommand& c);  // only the expert's commands are labels
 
