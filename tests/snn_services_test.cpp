@@ -104,14 +104,13 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   const auto weights = wdir / "w.safetensors";
   ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
-                      // 25 steps/s: the operator's CLI, started at step 20, has 5 s to join and
-                      // deliver before step 150 (at 50 steps/s a loaded CI machine once took
-                      // longer than the whole 4 s episode).
-                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=25"},
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=50"},
                        {"snn_inference", "--weights " + weights.string()}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   TestClient client(services.domain());
   ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3));  // camera, expert, snn_inference
+  ASSERT_TRUE(client.physics_matched(dds::topics::kSourceSelect, false, 1)) << "physics reads the test's selections";
+  ASSERT_TRUE(client.writers_matched());
 
   constexpr std::uint32_t kSteps = 200, kSwitchAt = 20, kBackAt = 150;
   // The hand-back is scheduled for step 150 of this episode before it starts: a CLI started
@@ -129,10 +128,15 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
     if (s->terminal) break;
     if (s->step == kSwitchAt) {
       asked_at = s->step;
+      // From the already matched test client: a CLI process started mid-flight once needed more
+      // than the whole 4 s episode on a loaded CI machine. The CLI's own path is the scheduled
+      // hand-back above.
       const auto t0 = std::chrono::steady_clock::now();
-      const auto sel = services.cli("select snn" + kCliPatience);
+      SourceSelect now;
+      now.source = CommandSource::Snn;
+      now.requested_by = "test";
+      ASSERT_TRUE(client.select(now));
       select_took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      ASSERT_EQ(sel.exit_code, 0) << sel.err;
     }
   }
   const auto r = episode.get();
@@ -143,7 +147,7 @@ TEST(SnnServicesTest, SelectSwitchesToTheSnnAtTheNextStepAndBackAtAnExactStepWit
   // One handover to the SNN after the request, one back exactly at kBackAt.
   std::uint32_t first_snn = 0;
   while (first_snn < kSteps && states[first_snn].active_source != CommandSource::Snn) ++first_snn;
-  ASSERT_LT(first_snn, kBackAt) << "the SNN never took over; `select snn` took " << select_took_s
+  ASSERT_LT(first_snn, kBackAt) << "the SNN never took over; the selection took " << select_took_s
                                 << " s\n--- physics log\n" << services.log("physics");
   EXPECT_GT(first_snn, asked_at);
   for (std::uint32_t k = 0; k < kSteps; ++k) {

@@ -1,5 +1,9 @@
 #include "spikeservo/common/types.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
 namespace spikeservo {
 
 std::string_view to_string(CommandSource source) {
@@ -30,6 +34,25 @@ std::string_view to_string(EpisodeOutcome outcome) {
     case EpisodeOutcome::SourceLost: return "source_lost";
   }
   return "invalid";
+}
+
+bool observation_in_range(const std::array<float, 6>& o) {
+  for (std::size_t j = 0; j < o.size(); ++j) {
+    if (!(o[j] >= kObservationLo[j] && o[j] <= kObservationHi[j])) return false;  // NaN fails both
+  }
+  return true;
+}
+
+bool clamp_observation(std::array<float, 6>& o) {
+  bool changed = false;
+  for (std::size_t j = 0; j < o.size(); ++j) {
+    const float v = std::isfinite(o[j]) ? std::clamp(o[j], kObservationLo[j], kObservationHi[j]) : 0.0F;
+    if (std::memcmp(&v, &o[j], sizeof v) != 0) {
+      o[j] = v;
+      changed = true;
+    }
+  }
+  return changed;
 }
 
 }  // namespace spikeservo

@@ -13,6 +13,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <fstream>
 #include <iostream>
 #include <set>
@@ -147,9 +149,9 @@ TEST_P(FaultSuiteKill, KillingItMidTrainingAndRestartingItLosesNoCompletedEpisod
 }
 
 // SIGKILL of snn_inference while an evaluation flies its second pose: the evaluation stops with
-// a message that says where and what to do, leaves the first pose's runs, writes no summary
-// (nor keeps an earlier one); after a restart the same evaluation records those runs again
-// byte for byte and completes.
+// a message that says where and what to do, leaves the runs it recorded, writes no summary (nor
+// keeps an earlier one); after a restart the same evaluation records those runs again byte for
+// byte and completes.
 constexpr std::uint32_t kEvalSteps = 200;  // 1 s a run at 200 steps/s: the kill lands in pose 2
 
 TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproducesTheRecordedRuns) {
@@ -189,12 +191,22 @@ TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproduc
             << in_flight->step << "\n";
 
   EXPECT_EQ(eval.wait(90s), 3) << eval.out() << eval.err();
-  EXPECT_THAT(eval.err(), HasSubstr("evaluation stopped at pose 2 of 3"));
+  // The pose it stopped at is the first without both runs on disk (pose 2, unless this test fell
+  // far behind the 200 steps/s States); no later pose was flown.
+  const auto csv = [&](const std::filesystem::path& dir, std::uint32_t pose, const char* c) {
+    return dir / "runs" / fmt::format("pose{:03d}_{}.csv", pose, c);
+  };
+  std::uint32_t stopped = 0;
+  while (stopped < 3 && std::filesystem::exists(csv(first, stopped, "snn"))) ++stopped;
+  EXPECT_GE(stopped, 1U) << "pose 0's runs were written before the kill";
+  ASSERT_LT(stopped, 3U) << "the kill came after the last run";
+  EXPECT_THAT(eval.err(), HasSubstr(fmt::format("evaluation stopped at pose {} of 3", stopped + 1)));
   EXPECT_THAT(eval.err(), HasSubstr("run the evaluation again"));
   EXPECT_FALSE(std::filesystem::exists(first / "summary.json")) << "no summary of runs that did not all fly";
   EXPECT_FALSE(std::filesystem::exists(first / "summary.md"));
-  for (const char* run : {"pose000_expert.csv", "pose000_snn.csv"}) EXPECT_TRUE(std::filesystem::exists(first / "runs" / run)) << run;
-  EXPECT_FALSE(std::filesystem::exists(first / "runs" / "pose001_snn.csv"));
+  for (std::uint32_t pose = stopped + 1; pose < 3; ++pose) {
+    EXPECT_FALSE(std::filesystem::exists(csv(first, pose, "expert"))) << pose;
+  }
   for (const auto& s : kSet) {
     if (s != "snn_inference") {
       EXPECT_TRUE(testing::alive(services.pid(s))) << s << " died:\n" << services.log(s);
@@ -207,9 +219,15 @@ TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproduc
   testing::BackgroundProcess rerun(evaluate(again), services.run_dir() / "e2.out", services.run_dir() / "e2.err");
   ASSERT_EQ(rerun.wait(120s), 0) << rerun.out() << rerun.err();
   EXPECT_TRUE(std::filesystem::exists(again / "summary.json"));
-  for (const char* run : {"pose000_expert.csv", "pose000_snn.csv"}) {
-    EXPECT_EQ(testing::read_bytes(again / "runs" / run), testing::read_bytes(first / "runs" / run)) << run;
+  std::size_t compared = 0;
+  for (std::uint32_t pose = 0; pose <= stopped; ++pose) {
+    for (const char* c : {"expert", "snn"}) {
+      if (!std::filesystem::exists(csv(first, pose, c))) continue;
+      EXPECT_EQ(testing::read_bytes(csv(again, pose, c)), testing::read_bytes(csv(first, pose, c))) << pose << " " << c;
+      ++compared;
+    }
   }
+  EXPECT_GE(compared, 2U);
 }
 
 INSTANTIATE_TEST_SUITE_P(EachService, FaultSuiteKill,

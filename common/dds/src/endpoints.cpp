@@ -105,7 +105,7 @@ bool ReaderBase::take_raw(void* sample) {
 }
 
 bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
-                              std::chrono::milliseconds limit) {
+                              std::chrono::milliseconds limit, const std::function<bool()>& keep_waiting) {
   auto counts = [&] {
     std::vector<int> c;
     c.reserve(endpoints.size());
@@ -116,7 +116,7 @@ bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoin
   auto last = counts();
   auto still_since = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - still_since < settle) {
-    if (std::chrono::steady_clock::now() >= give_up) return false;
+    if (std::chrono::steady_clock::now() >= give_up || !keep_waiting()) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (auto now = counts(); now != last) {
       last = std::move(now);

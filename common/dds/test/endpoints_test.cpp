@@ -107,7 +107,7 @@ TEST(SettledMatchesTest, AMatchDuringTheWindowRestartsIt) {
   const auto t0 = std::chrono::steady_clock::now();
   const FakeEndpoint still([] { return 1; });
   const FakeEndpoint late([&] { return std::chrono::steady_clock::now() - t0 < 200ms ? 1 : 2; });
-  ASSERT_TRUE(wait_for_settled_matches({&still, &late}, 300ms, 5s));
+  ASSERT_TRUE(wait_for_settled_matches({&still, &late}, 300ms, 5s, [] { return true; }));
   const auto took = std::chrono::steady_clock::now() - t0;
   EXPECT_GE(took, 500ms) << "the second match at 200 ms starts a new 300 ms window";
   EXPECT_LT(took, 3s);
@@ -117,10 +117,19 @@ TEST(SettledMatchesTest, EndpointsThatNeverSettleGiveUpAtTheLimit) {
   int n = 0;
   const FakeEndpoint churning([&] { return ++n; });
   const auto t0 = std::chrono::steady_clock::now();
-  EXPECT_FALSE(wait_for_settled_matches({&churning}, 300ms, 400ms));
+  EXPECT_FALSE(wait_for_settled_matches({&churning}, 300ms, 400ms, [] { return true; }));
   const auto took = std::chrono::steady_clock::now() - t0;
   EXPECT_GE(took, 400ms);
   EXPECT_LT(took, 3s);
+}
+
+TEST(SettledMatchesTest, AStopRequestEndsTheWaitAtOnce) {
+  const FakeEndpoint still([] { return 1; });
+  int ticks = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(wait_for_settled_matches({&still}, 5s, 10s, [&] { return ++ticks < 3; }));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 2s);
+  EXPECT_EQ(ticks, 3);
 }
 
 TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {

@@ -31,6 +31,7 @@
 #include <chrono>
 #include <fstream>
 #include <iostream>
+#include <regex>
 #include <stdexcept>
 
 namespace spikeservo::evaluator {
@@ -76,8 +77,11 @@ class Runner {
     if (!weights_.wait_for_matched(1, t) || !telemetry_.wait_for_matched(1, t)) return "snn_inference";
     if (!commands_.wait_for_matched(2, t)) return "the expert";  // expert + snn_inference
     if (!states_.wait_for_matched(1, t)) return "physics (State)";
-    dds::wait_for_settled_matches({&requests_, &status_, &features_, &weights_, &telemetry_, &commands_, &states_, &images_},
-                                  dds::kMatchSettle, 5s);
+    if (!dds::wait_for_settled_matches({&requests_, &status_, &features_, &weights_, &telemetry_, &commands_, &states_, &images_},
+                                       dds::kMatchSettle, 5s, [&] { return !rt_.shutdown->requested(); }) &&
+        !rt_.shutdown->requested()) {
+      spdlog::warn("DDS matches still changing after 5 s; starting anyway");
+    }
     return std::nullopt;
   }
 
@@ -281,6 +285,29 @@ void write_csv(const std::filesystem::path& path, const EvalRun& r) {
 
 }  // namespace
 
+namespace {
+
+// What an earlier evaluation (and `spikeservo report`) wrote into `out`, and nothing else: a
+// summary or report left beside runs that stop half-way would describe other runs, while a
+// directory the user keeps other files in must not be emptied.
+void remove_earlier_results(const std::filesystem::path& out) {
+  static const std::regex run_csv(R"(pose\d{3}_(expert|snn)\.csv)"), frame_png(R"(pose\d{3}_(expert|snn)_step\d{4}\.png)"),
+      figure_png(R"((fig\d_[a-z_]+|training_curves)\.png)");
+  const auto remove_matching = [](const std::filesystem::path& dir, const std::regex& name) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec)) return;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+      if (e.is_regular_file() && std::regex_match(e.path().filename().string(), name)) std::filesystem::remove(e.path());
+    }
+  };
+  remove_matching(out / "runs", run_csv);
+  remove_matching(out / "frames", frame_png);
+  remove_matching(out / "figures", figure_png);
+  for (const char* file : {"summary.json", "summary.md", "report.html"}) std::filesystem::remove(out / file);
+}
+
+}  // namespace
+
 int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn::SnnModelConfig& model,
                    dds::NodeRuntime& rt) {
   std::vector<std::uint8_t> blob;
@@ -306,9 +333,8 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
     std::fprintf(stderr, "spikeservo: snn_inference did not acknowledge the weights\n");
     return 3;
   }
-  // An earlier evaluation's results in the same directory are not this one's: a summary left
-  // beside a run that stops half-way would describe other runs.
-  for (const char* stale : {"runs", "frames", "summary.json", "summary.md"}) std::filesystem::remove_all(o.out / stale);
+  if (rt.shutdown->requested()) return 3;
+  remove_earlier_results(o.out);
   std::filesystem::create_directories(o.out / "runs");
   EvalConfig cfg;
   cfg.network.proj_hidden = model.proj_hidden;
@@ -325,11 +351,19 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
     for (CommandSource c : {CommandSource::Expert, CommandSource::Snn}) {
       auto run = runner.fly(i, seed, pose, c, version);
       if (!run) {
-        std::fprintf(stderr,
-                     "spikeservo: evaluation stopped at pose %u of %u (the %s run could not be recorded, see above); "
-                     "the runs recorded so far are in %s and no summary was written. Check the services "
-                     "(spikeservo status) and run the evaluation again: its runs are deterministic\n",
-                     i + 1, o.poses, std::string(to_string(c)).c_str(), (o.out / "runs").string().c_str());
+        const std::string recorded = runs.empty() ? std::string("no run was recorded")
+                                                  : fmt::format("the {} runs recorded are in {}", runs.size(),
+                                                                (o.out / "runs").string());
+        if (rt.shutdown->requested()) {
+          std::fprintf(stderr, "spikeservo: evaluation interrupted at pose %u of %u; %s and no summary was written\n", i + 1,
+                       o.poses, recorded.c_str());
+        } else {
+          std::fprintf(stderr,
+                       "spikeservo: evaluation stopped at pose %u of %u (the %s run could not be recorded, see above); "
+                       "%s and no summary was written. Check the services (spikeservo status) and run the evaluation "
+                       "again: its runs are deterministic\n",
+                       i + 1, o.poses, std::string(to_string(c)).c_str(), recorded.c_str());
+        }
         return 3;
       }
       const RunMetrics m = compute_metrics(*run, world.task.target_W, cfg);

@@ -89,14 +89,16 @@ class SnnInferenceNode {
 
   void answer() {
     const FeatureVector f = msgs::from_msg(features_msg_);
-    const std::uint64_t nonfinite_before = core_.nonfinite_observations();
+    const std::uint64_t out_of_range_before = core_.out_of_range_observations();
     const auto a = core_.step(f);
     // At most one line a second: a faulty or hostile writer could send thousands.
-    if (const auto now = std::chrono::steady_clock::now();
-        core_.nonfinite_observations() != nonfinite_before && now - nonfinite_warned_at_ >= std::chrono::seconds(1)) {
-      nonfinite_warned_at_ = now;
-      spdlog::warn("episode {} step {}: Features held a non-finite value, flown as 0 ({} such samples so far)", f.episode_id,
-                   f.step, core_.nonfinite_observations());
+    if (core_.out_of_range_observations() != out_of_range_before) {
+      if (const auto now = std::chrono::steady_clock::now(); now - out_of_range_warned_at_ >= std::chrono::seconds(1)) {
+        out_of_range_warned_at_ = now;
+        spdlog::warn("episode {} step {}: Features held a non-finite or out-of-range value, flown clamped as the camera "
+                     "would ({} such samples so far)",
+                     f.episode_id, f.step, core_.out_of_range_observations());
+      }
     }
     if (!a) {
       if (warned_episode_ != f.episode_id) {
@@ -134,7 +136,7 @@ class SnnInferenceNode {
   dds::WaitSet ws_;
   SnnInference& core_;
   wire::Features features_msg_;
-  std::chrono::steady_clock::time_point nonfinite_warned_at_{};
+  std::chrono::steady_clock::time_point out_of_range_warned_at_{};
   wire::SnnWeights weights_msg_;
   wire::Command command_msg_;
   std::uint64_t answered_ = 0;

@@ -5,8 +5,8 @@
 
 #include <fmt/format.h>
 
+#include <array>
 #include <chrono>
-#include <cmath>
 #include <exception>
 
 namespace spikeservo::snn_inference {
@@ -112,13 +112,11 @@ std::optional<SnnAnswer> SnnInference::step(const FeatureVector& f) {
   at_episode_start_ = false;
   if (!policy_) return std::nullopt;
 
-  snn::ObsVec<float> o = Eigen::Map<const snn::ObsVec<float>>(f.o.data());
-  if (!o.allFinite()) {
-    // The camera's own rule for a feature it cannot compute: 0. A NaN let into the LIF state
-    // would stay there, and every later command of the episode would be NaN (physics rejects those).
-    o = o.unaryExpr([](float v) { return std::isfinite(v) ? v : 0.0F; });
-    ++nonfinite_observations_;
-  }
+  // The camera's own rule for any other producer: a NaN, an infinity or a huge value let into the
+  // LIF state would stay there, and every later command of the episode would be NaN.
+  std::array<float, snn::kObsDim> clamped = f.o;
+  if (clamp_observation(clamped)) ++out_of_range_observations_;
+  const snn::ObsVec<float> o = Eigen::Map<const snn::ObsVec<float>>(clamped.data());
   const auto t0 = std::chrono::steady_clock::now();
   const snn::SnnStep<float> s = policy_->step(o);
   const auto t1 = std::chrono::steady_clock::now();

@@ -223,30 +223,29 @@ TEST(SnnInference, AnswersWhenTheMarkerIsNotVisibleAndWhenTheFeaturesAreInvalid)
   EXPECT_EQ(a->command.step, 1U);
 }
 
-TEST(SnnInference, ANonFiniteObservationIsFlownAsZerosAndTheRestOfTheEpisodeStaysFinite) {
+TEST(SnnInference, AnObservationOutsideTheCameraRangeIsFlownClampedAndTheEpisodeStaysFinite) {
   TempDir dir;
-  SnnInference poisoned(small_config()), zeroed(small_config());
-  poisoned.load_file(write_weights(dir, 3));
-  zeroed.load_file(write_weights(dir, 3));
+  SnnInference hostile(small_config()), camera(small_config());
+  hostile.load_file(write_weights(dir, 3));
+  camera.load_file(write_weights(dir, 3));
   Commands a, b;
   for (std::uint32_t k = 0; k < 40; ++k) {
     FeatureVector fa = features(9, k), fb = features(9, k);
     if (k == 10) {
-      fa.o[1] = std::numeric_limits<float>::quiet_NaN();
-      fa.o[3] = std::numeric_limits<float>::infinity();
-      fa.o[5] = -std::numeric_limits<float>::infinity();
-      fb.o[1] = fb.o[3] = fb.o[5] = 0.0F;
+      fa.o = {std::numeric_limits<float>::max(), std::numeric_limits<float>::quiet_NaN(), -1e30F,
+              std::numeric_limits<float>::infinity(), 5.0F, -std::numeric_limits<float>::infinity()};
+      fb.o = {1.0F, 0.0F, -1.0F, 0.0F, 1.0F, 0.0F};  // what the camera would have sent
     }
-    const auto ra = poisoned.step(fa), rb = zeroed.step(fb);
+    const auto ra = hostile.step(fa), rb = camera.step(fb);
     ASSERT_TRUE(ra && rb);
     ASSERT_TRUE(ra->command.v_W.allFinite()) << "step " << k;
     ASSERT_TRUE(std::isfinite(ra->telemetry.mean_rate)) << "step " << k;
     a.push_back(ra->command);
     b.push_back(rb->command);
   }
-  EXPECT_TRUE(identical(a, b)) << "the non-finite components count as 0, the others as given";
-  EXPECT_EQ(poisoned.nonfinite_observations(), 1U);
-  EXPECT_EQ(zeroed.nonfinite_observations(), 0U);
+  EXPECT_TRUE(identical(a, b)) << "non-finite components count as 0, the others clamped";
+  EXPECT_EQ(hostile.out_of_range_observations(), 1U);
+  EXPECT_EQ(camera.out_of_range_observations(), 0U);
 }
 
 TEST(SnnInference, TheSameWeightsAndFeaturesGiveBitIdenticalCommands) {

@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <functional>
@@ -122,35 +123,45 @@ class LearnerNode {
                           {"physics (EpisodeStatus writer)", [&] { return status_reader_.matched_count() > 0; }},
                           {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }}};
     std::vector<Need> all(std::begin(needs), std::end(needs));
-    // With DAgger the SNN flies from the first planned episode on: snn_inference must have the
-    // announced weights before that episode's request, so it has to be matched first. Every step
-    // needs the expert's command (the target), so its writer must be matched too, not just any
-    // Command writer: with snn_inference's matched first, the first episode's opening commands
-    // would be lost and the attempt re-run (the Command topic keeps no history).
+    // Every step needs the expert's command (the target), so its writer must be matched, not just
+    // any Command writer: with snn_inference's matched first, the first episode's opening
+    // commands would be lost (the topic keeps no history). Whose writer matched cannot be seen
+    // (Fast DDS 2.9 has no get_matched_publication_data), so they are counted: with snn_inference
+    // on the domain (its weights reader matched, as with DAgger, where it must be), one more.
     const bool dagger = learner_.config().dagger.beta > 0.0;
-    const int command_writers = dagger ? 2 : 1;
-    all.push_back({dagger ? "the expert and snn_inference (two Command writers)" : "the expert (Command writer)",
-                   [&, command_writers] { return command_reader_.matched_count() >= command_writers; }});
+    all.push_back({"Command writer of the expert (with snn_inference there: a second one)", [&] {
+                     return command_reader_.matched_count() >= (weights_writer_.matched_count() > 0 ? 2 : 1);
+                   }});
+    // With DAgger the SNN flies from the first planned episode on: snn_inference must have the
+    // announced weights before that episode's request, so it has to be matched first.
     if (dagger) {
       all.push_back({"snn_inference (SnnWeights reader; needed for DAgger)",
                      [&] { return weights_writer_.matched_count() > 0; }});
     }
-    for (const Need& n : all) {
-      while (!n.ok()) {
-        if (shutdown_.requested()) return false;
-        if (Clock::now() >= deadline) {
-          spdlog::error("no {} on DDS domain {} within {:.0f} s: start physics, camera, expert (and snn_inference for "
-                        "DAgger) first, e.g. with deploy/train.sh",
-                        n.what, participant_.domain_id(), learner_.config().connect_timeout_s);
-          return false;
+    const auto ready = [&] { return std::all_of(all.begin(), all.end(), [](const Need& n) { return n.ok(); }); };
+    do {
+      for (const Need& n : all) {
+        while (!n.ok()) {
+          if (shutdown_.requested()) return false;
+          if (Clock::now() >= deadline) {
+            spdlog::error("no {} on DDS domain {} within {:.0f} s: start physics, camera, expert (and snn_inference for "
+                          "DAgger) first, e.g. with deploy/train.sh",
+                          n.what, participant_.domain_id(), learner_.config().connect_timeout_s);
+            return false;
+          }
+          reporter_.publish_if_due();
+          ws_.wait(50ms);
+          drain();
         }
-        reporter_.publish_if_due();
-        ws_.wait(50ms);
-        drain();
       }
-    }
-    dds::wait_for_settled_matches({&request_writer_, &status_reader_, &features_reader_, &command_reader_, &weights_writer_},
-                                  dds::kMatchSettle, 5s);
+      const bool settled = dds::wait_for_settled_matches(
+          {&request_writer_, &status_reader_, &features_reader_, &command_reader_, &weights_writer_}, dds::kMatchSettle, 5s,
+          [&] {
+            reporter_.publish_if_due();
+            return !shutdown_.requested();
+          });
+      if (!settled && !shutdown_.requested()) spdlog::warn("DDS matches still changing after 5 s; starting anyway");
+    } while (!shutdown_.requested() && !ready());  // a peer that went during the settle is waited for again
     return !shutdown_.requested();
   }
 

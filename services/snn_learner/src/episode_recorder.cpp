@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <cmath>
 
 namespace spikeservo::learner {
 
@@ -48,8 +47,7 @@ void EpisodeRecorder::begin(std::uint32_t episode_id, std::uint32_t num_steps) {
 }
 
 bool EpisodeRecorder::add_features(const FeatureVector& f) {
-  const bool finite = std::all_of(f.o.begin(), f.o.end(), [](float v) { return std::isfinite(v); });
-  if (f.episode_id != episode_id_ || f.step >= num_steps_ || have_features_[f.step] || !finite) {
+  if (f.episode_id != episode_id_ || f.step >= num_steps_ || have_features_[f.step] || !observation_in_range(f.o)) {
     ++ignored_;
     return false;
   }
@@ -62,7 +60,7 @@ bool EpisodeRecorder::add_features(const FeatureVector& f) {
 
 bool EpisodeRecorder::add_command(const VelocityCommand& c) {
   if (c.source != CommandSource::Expert || c.episode_id != episode_id_ || c.step >= num_steps_ ||
-      have_command_[c.step] || !c.v_W.allFinite()) {
+      have_command_[c.step] || !(c.v_W.array().abs() <= kMaxLabelSpeed_mps).all()) {  // NaN fails too
     ++ignored_;
     return false;
   }

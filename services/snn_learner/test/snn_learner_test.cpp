@@ -161,18 +161,22 @@ TEST(EpisodeRecorder, DetectsEveryMissingSampleAndIgnoresForeignOnes) {
   EXPECT_FALSE(r.complete(4)) << "begin() forgets the previous episode";
 }
 
-TEST(EpisodeRecorder, NonFiniteSamplesAreIgnoredAndTheGenuineOnesForThatStepStillCount) {
+TEST(EpisodeRecorder, NonFiniteOrOutOfRangeSamplesAreIgnoredAndTheGenuineOnesForThatStepStillCount) {
   EpisodeRecorder r(4);
   r.begin(5, 2);
-  FeatureVector nan_obs = features(5, 0);
-  nan_obs.o[3] = std::numeric_limits<float>::quiet_NaN();
-  VelocityCommand inf_cmd = expert_cmd(5, 1);
-  inf_cmd.v_W.y() = std::numeric_limits<double>::infinity();
   EXPECT_TRUE(r.add_features(features(5, 1)));
   EXPECT_TRUE(r.add_command(expert_cmd(5, 0)));
-  EXPECT_FALSE(r.add_features(nan_obs));
-  EXPECT_FALSE(r.add_command(inf_cmd));
-  EXPECT_EQ(r.ignored(), 2U);
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), 1e30F, -1.5F}) {
+    FeatureVector f = features(5, 0);
+    f.o[3] = bad;
+    EXPECT_FALSE(r.add_features(f)) << bad;
+  }
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::infinity(), 1e300, 101.0}) {
+    VelocityCommand c = expert_cmd(5, 1);
+    c.v_W.y() = bad;
+    EXPECT_FALSE(r.add_command(c)) << bad;
+  }
+  EXPECT_EQ(r.ignored(), 8U);
   EXPECT_EQ(*r.missing(2), "missing Features for 1 step (first: 0), and expert Commands for 1 step (first: 1)");
   EXPECT_TRUE(r.add_features(features(5, 0)));
   EXPECT_TRUE(r.add_command(expert_cmd(5, 1)));
@@ -195,7 +199,9 @@ class SnnLearnerTest : public ::testing::Test {
     Rng rng(p.seed);
     for (std::uint32_t k = 0; k < p.num_steps; ++k) {
       FeatureVector f = features(id, k);
-      for (auto& o : f.o) o = static_cast<float>(rng.uniform(-1, 1));
+      for (std::size_t j = 0; j < f.o.size(); ++j) {  // inside the camera's range, or the recorder drops it
+        f.o[j] = static_cast<float>(rng.uniform(kObservationLo[j], kObservationHi[j]));
+      }
       if (!(drop_one && k == p.num_steps / 2)) r.add_features(f);
       r.add_command(expert_cmd(id, k, 0.2 * f.o[1]));
     }

@@ -114,6 +114,16 @@ struct FeatureVector {
   double compute_time_s = 0.0;
 };
 
+// The range the camera clamps each observation component to (services/camera/src/
+// feature_extractor.cpp, docs/features.md): q and s in [0, 1], dx, dy, gx and gy in [-1, 1].
+inline constexpr std::array<float, 6> kObservationLo{0.0F, -1.0F, -1.0F, 0.0F, -1.0F, -1.0F};
+inline constexpr std::array<float, 6> kObservationHi{1.0F, 1.0F, 1.0F, 1.0F, 1.0F, 1.0F};
+// Whether every component is finite and inside that range.
+[[nodiscard]] bool observation_in_range(const std::array<float, 6>& o);
+// The camera's rule for any other producer: a non-finite component becomes 0, the rest are
+// clamped to the range. Returns whether anything changed.
+bool clamp_observation(std::array<float, 6>& o);
+
 struct SnnTelemetrySample {
   std::uint32_t episode_id = 0;
   std::uint32_t step = 0;

@@ -84,7 +84,8 @@ class SnnInference {
 
   // Answers one Features sample (a boundary first if the rules above say so), whether the marker
   // is visible or not and even if f.valid is false (the observation is then as given: zeros).
-  // A non-finite observation component is flown as 0 and counted (nonfinite_observations()).
+  // An observation outside the camera's range is flown as the camera would have sent it (a
+  // non-finite component as 0, the rest clamped: clamp_observation) and counted.
   // nullopt when no weights have been loaded yet. Allocation-free except at a boundary.
   std::optional<SnnAnswer> step(const FeatureVector& f);
 
@@ -93,8 +94,9 @@ class SnnInference {
   [[nodiscard]] const std::optional<WeightsInfo>& pending() const { return pending_info_; }
   [[nodiscard]] std::optional<std::uint32_t> episode_id() const { return episode_; }
   [[nodiscard]] const SnnInferenceConfig& config() const { return config_; }
-  // Features samples that held a NaN or an infinity (since construction).
-  [[nodiscard]] std::uint64_t nonfinite_observations() const { return nonfinite_observations_; }
+  // Features samples stepped with weights loaded whose observation held a NaN, an infinity or a
+  // value outside the camera's range (since construction).
+  [[nodiscard]] std::uint64_t out_of_range_observations() const { return out_of_range_observations_; }
   // The policy's LIF state (for tests); requires has_weights().
   [[nodiscard]] const snn::SnnPolicy<float>& policy() const { return *policy_; }
 
@@ -109,7 +111,7 @@ class SnnInference {
   std::optional<WeightsInfo> pending_info_;
   std::optional<std::uint32_t> episode_;
   bool at_episode_start_ = false;  // a boundary happened and no Features were stepped since
-  std::uint64_t nonfinite_observations_ = 0;
+  std::uint64_t out_of_range_observations_ = 0;
 };
 
 }  // namespace spikeservo::snn_inference

@@ -1,8 +1,9 @@
 #pragma once
 // Collects one episode's training data as it streams in: Features(k) from the camera and the
-// expert's Command(k) for every step k. Samples of other episodes, other sources, duplicates and
-// non-finite values are counted and ignored (one NaN trained on would turn every weight NaN, and
-// a later genuine sample for that step is still taken). Whether every step arrived is checked against the step count physics
+// expert's Command(k) for every step k. Samples of other episodes, other sources and duplicates
+// are counted and ignored, and so are observations outside the camera's range and commands that
+// are not finite or faster than kMaxLabelSpeed_mps: one NaN or 1e30 trained on would turn every
+// weight NaN, and a later genuine sample for that step is still taken. Whether every step arrived is checked against the step count physics
 // reports at the end; an incomplete episode is never handed to the trainer.
 
 #include "spikeservo/common/types.hpp"
@@ -17,6 +18,10 @@
 
 namespace spikeservo::learner {
 
+// Far above any Crazyflie command (the expert's limit is 1 m/s) and far below the float overflow of
+// the squared behavioural-cloning error.
+inline constexpr double kMaxLabelSpeed_mps = 100.0;
+
 class EpisodeRecorder {
  public:
   using ObsSeq = Eigen::Matrix<float, snn::kObsDim, Eigen::Dynamic>;
@@ -26,8 +31,8 @@ class EpisodeRecorder {
   explicit EpisodeRecorder(std::uint32_t capacity = 600);
 
   void begin(std::uint32_t episode_id, std::uint32_t num_steps);
-  // False when the sample was ignored (another episode, a step out of range, a duplicate, a
-  // non-finite observation or velocity).
+  // False when the sample was ignored (another episode, a step out of range, a duplicate, an
+  // observation outside the camera's range, a non-finite or implausibly fast velocity).
   bool add_features(const FeatureVector& f);
   bool add_command(const VelocityCommand& c);  // only the expert's commands are labels
 
