@@ -143,7 +143,10 @@
 
     <!-- stream: one sample per control step (state, command, features, snn_telemetry). Every step
          must arrive, in order; lockstep paces the writer, and 1024 samples of history let a slow
-         recorder catch up without ever blocking physics. -->
+         recorder catch up without ever blocking physics. The writer is TRANSIENT_LOCAL so that a
+         recorder whose reader it matches late (discovery completes on each side at its own
+         moment) still gets the episode's first steps; the lockstep readers are VOLATILE and are
+         never replayed anything. -->
     <data_writer profile_name="stream_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
@@ -153,7 +156,7 @@
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
         </reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
@@ -168,6 +171,20 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+
+    <!-- recorder: the learner's and the evaluator's readers of the stream topics. Like
+         stream_reader but TRANSIENT_LOCAL: what a stream writer wrote before it matched this
+         reader arrives from its history (old episodes' samples are ignored by episode id). -->
+    <data_reader profile_name="recorder_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
     </data_reader>

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <thread>
 
 namespace spikeservo::dds {
 namespace {
@@ -63,6 +64,43 @@ TEST_F(EndpointsTest, StreamSamplesArriveInOrderAndWakeTheWaitSet) {
     }
   }
   EXPECT_EQ(expected, kN);
+}
+
+TEST_F(EndpointsTest, ARecorderGetsTheStreamWrittenBeforeItMatchedAndALockstepReaderDoesNot) {
+  Participant a(options("writer"));
+  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+  constexpr std::uint32_t kEarly = 20;
+  for (std::uint32_t k = 0; k < kEarly; ++k) {
+    wire::Command c;
+    c.step(k);
+    ASSERT_TRUE(writer.write(c));
+  }
+  Participant b(options("late"));
+  Reader<wire::CommandPubSubType> recorder(b, "rt/test/command", qos::kRecorder);
+  Reader<wire::CommandPubSubType> lockstep(b, "rt/test/command", qos::kStream);
+  ASSERT_TRUE(writer.wait_for_matched(2, 5s));
+  std::uint32_t got = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  wire::Command c;
+  while (got < kEarly && std::chrono::steady_clock::now() < deadline) {
+    while (recorder.take(c)) {
+      ASSERT_EQ(c.step(), got) << "in order, none missing";
+      ++got;
+    }
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_EQ(got, kEarly);
+  EXPECT_FALSE(lockstep.take(c)) << "a lockstep reader is never replayed an earlier step";
+  wire::Command next;
+  next.step(kEarly);
+  ASSERT_TRUE(writer.write(next));
+  bool live = false;
+  for (auto until = std::chrono::steady_clock::now() + 5s; !live && std::chrono::steady_clock::now() < until;) {
+    live = lockstep.take(c);
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_TRUE(live);
+  EXPECT_EQ(c.step(), kEarly) << "it gets what is written after it matched";
 }
 
 TEST_F(EndpointsTest, LatchedValueReachesALateJoiner) {

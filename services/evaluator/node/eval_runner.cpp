@@ -54,10 +54,10 @@ class Runner {
         participant_(rt.participant),
         requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         weights_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
-        states_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
-        features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
-        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
-        telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
+        states_(participant_, std::string(dds::topics::kState), dds::qos::kRecorder),
+        features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kRecorder),
+        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kRecorder),
+        telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kRecorder),
         status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
         images_(participant_, std::string(dds::topics::kCameraImage), dds::qos::kLatched) {
     ws_.attach(states_.data_condition())

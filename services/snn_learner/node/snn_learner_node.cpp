@@ -41,8 +41,8 @@ class LearnerNode {
       : shutdown_(*rt.shutdown),
         learner_(learner),
         participant_(rt.participant),
-        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
-        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
+        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kRecorder),
+        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kRecorder),
         status_reader_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
         request_writer_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         weights_writer_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
@@ -124,8 +124,8 @@ class LearnerNode {
                           {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }}};
     std::vector<Need> all(std::begin(needs), std::end(needs));
     // Every step needs the expert's command (the target), so its writer must be matched, not just
-    // any Command writer: with snn_inference's matched first, the first episode's opening
-    // commands would be lost (the topic keeps no history). Whose writer matched cannot be seen
+    // any Command writer: with snn_inference's matched first, the first request could go out
+    // before the expert even knows this learner. Whose writer matched cannot be seen
     // (Fast DDS 2.9 has no get_matched_publication_data), so they are counted: with snn_inference
     // on the domain (its weights reader matched, as with DAgger, where it must be), one more.
     const bool dagger = learner_.config().dagger.beta > 0.0;

@@ -23,8 +23,14 @@ inline constexpr std::string_view kNodeStatus = "rt/spikeservo/node_status";
 }  // namespace topics
 
 namespace qos {
-// Per-step lockstep data (state, command, features, telemetry): reliable, volatile, deep history.
+// Per-step lockstep data (state, command, features, telemetry): reliable, deep history; the
+// writers keep it for late-matching recorders (transient-local), the lockstep readers never get
+// replays (volatile).
 inline constexpr std::string_view kStream = "stream";
+// Readers that record whole episodes of the stream topics (the learner, the evaluator): as
+// `stream`, but transient-local, so what a writer wrote before it matched the recorder still
+// arrives (a reader profile; it matches the stream writers).
+inline constexpr std::string_view kRecorder = "recorder";
 // One-shot requests (episode_request): reliable, volatile, never replayed to a restarted node.
 inline constexpr std::string_view kRequest = "request";
 // Episode lifecycle (episode_status): reliable, transient-local, a few recent events.
