@@ -98,7 +98,9 @@ TEST_F(SecureProfileTest, TheAuthorisedSystemFliesBitIdenticallyWhileAnUnauthent
 // The control for the test above: the same intruder against the default (open) profile does fly
 // the vehicle, so its failure under the secure profile is the security's doing.
 TEST_F(SecureProfileTest, WithoutTheSecureProfileTheSameIntruderFliesTheVehicle) {
-  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.05"}});
+  // 0.25 s per step: the flood cycles through 1,200 commands, and one cycle on a loaded CI machine
+  // once took longer than 0.05 s (one missed deadline).
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.25"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   CommandFlood flood(services.domain(), {4245});
   const auto external = services.cli("episode --steps 100 --seed 5 --episode-id 4245 --source external");

@@ -398,9 +398,12 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   const std::filesystem::path wdir = mkdtemp(tmpl);
   const auto weights = wdir / "w.safetensors";
   ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 2 --out " + shell_quote(weights.string())).exit_code, 0);
-  // A frame on (nearly) every step, so that the evaluator's choice of frames does not depend on timing.
+  // A frame on (nearly) every step, and physics paced to 100 steps/s, so that the evaluator's
+  // choice of frames does not depend on timing (unpaced, a loaded CI machine once let it read only
+  // 2 of the latched depth-1 frames of a run).
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
-                      {{"physics", kPhysicsArgs}, {"camera", "--set image.max_rate_hz=1000"}});
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=100"},
+                       {"camera", "--set image.max_rate_hz=1000"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   const auto out = services.run_dir() / "eval";
   const auto r = services.cli("evaluate --weights " + shell_quote(weights.string()) + " --poses 2 --steps 80 --seed 9 --out " +
