@@ -116,7 +116,11 @@ bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoin
   auto last = counts();
   auto still_since = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - still_since < settle) {
-    if (std::chrono::steady_clock::now() >= give_up || !keep_waiting()) return false;
+    if (!keep_waiting()) return false;
+    if (std::chrono::steady_clock::now() >= give_up) {
+      spdlog::warn("DDS matches still changing after {} ms; starting anyway", limit.count());
+      return false;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (auto now = counts(); now != last) {
       last = std::move(now);

@@ -77,11 +77,8 @@ class Runner {
     if (!weights_.wait_for_matched(1, t) || !telemetry_.wait_for_matched(1, t)) return "snn_inference";
     if (!commands_.wait_for_matched(2, t)) return "the expert";  // expert + snn_inference
     if (!states_.wait_for_matched(1, t)) return "physics (State)";
-    if (!dds::wait_for_settled_matches({&requests_, &status_, &features_, &weights_, &telemetry_, &commands_, &states_, &images_},
-                                       dds::kMatchSettle, 5s, [&] { return !rt_.shutdown->requested(); }) &&
-        !rt_.shutdown->requested()) {
-      spdlog::warn("DDS matches still changing after 5 s; starting anyway");
-    }
+    dds::wait_for_settled_matches({&requests_, &status_, &features_, &weights_, &telemetry_, &commands_, &states_, &images_},
+                                  dds::kMatchSettle, dds::kMatchSettleLimit, [&] { return !rt_.shutdown->requested(); });
     return std::nullopt;
   }
 

@@ -154,13 +154,11 @@ class LearnerNode {
           drain();
         }
       }
-      const bool settled = dds::wait_for_settled_matches(
-          {&request_writer_, &status_reader_, &features_reader_, &command_reader_, &weights_writer_}, dds::kMatchSettle, 5s,
-          [&] {
-            reporter_.publish_if_due();
-            return !shutdown_.requested();
-          });
-      if (!settled && !shutdown_.requested()) spdlog::warn("DDS matches still changing after 5 s; starting anyway");
+      dds::wait_for_settled_matches({&request_writer_, &status_reader_, &features_reader_, &command_reader_, &weights_writer_},
+                                    dds::kMatchSettle, dds::kMatchSettleLimit, [&] {
+                                      reporter_.publish_if_due();
+                                      return !shutdown_.requested();
+                                    });
     } while (!shutdown_.requested() && !ready());  // a peer that went during the settle is waited for again
     return !shutdown_.requested();
   }

@@ -98,15 +98,16 @@ class Reader final : public ReaderBase {
 // A match seen from one side: the remote endpoint learns of this one in the same discovery
 // exchange, but on a loaded machine a moment later, and a volatile writer that has not matched a
 // reader yet never sends it what it writes meanwhile. Returns true once no endpoint's matched
-// count has changed for `settle`; false when `limit` passed first or `keep_waiting` (called about
-// every 10 ms) said no. Run it after the wait for the endpoints a run needs and before the run's
+// count has changed for `settle`; false when `limit` passed first (logged as a warning: the run
+// starts anyway) or `keep_waiting` (called about every 10 ms) said no. Run it after the wait for the endpoints a run needs and before the run's
 // first request. A heuristic: the remote side's match cannot be seen from here, and one lost
 // discovery message is repaired only at the next discovery heartbeat (1 s); a run that still
 // misses samples must notice it (the learner re-runs the attempt, the evaluator stops).
 bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
                               std::chrono::milliseconds limit, const std::function<bool()>& keep_waiting);
 // Long enough for the other side of a discovery exchange on a loaded 2-core machine (it takes a
-// few milliseconds when idle), short against a run's connect.
+// few milliseconds when idle), short against a run's connect; and how long to wait at most.
 inline constexpr std::chrono::milliseconds kMatchSettle{500};
+inline constexpr std::chrono::seconds kMatchSettleLimit{5};
 
 }  // namespace spikeservo::dds
