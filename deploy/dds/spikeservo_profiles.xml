@@ -175,6 +175,30 @@
       </qos>
     </data_reader>
 
+    <!-- lockstep: the readers a lockstep step waits on (physics's Command and Features, the
+         expert's and the camera's State, snn_inference's Features). As stream_reader, but KEEP_ALL
+         up to 1024 unread samples: a later sample never evicts an unread one. With KEEP_LAST, a
+         flood of other writers' samples on the same topic evicted the active source's Command
+         before physics took it, and the step ran on the watchdog (docs/reliability.md). When the
+         reader is full it refuses new samples and reliable writers send them again after their
+         next heartbeat (50 ms), so a sample is delayed, never lost. -->
+    <data_reader profile_name="lockstep_reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>1024</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>1024</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+
     <!-- recorder: the learner's and the evaluator's readers of the stream topics. Like
          stream_reader but TRANSIENT_LOCAL: what a stream writer wrote before it matched this
          reader arrives from its history (old episodes' samples are ignored by episode id). -->

@@ -183,8 +183,11 @@ TEST_F(FaultSuiteStorm, ThousandsOfRandomControlSamplesCrashNothingAndLaterEpiso
 
 // Commands that answer no open step (past steps, steps beyond the episode, other episodes, other
 // sources, unknown source values), all with hostile values, sent at every step of an expert
-// episode: the episode is bit-identical to the in-process run, nothing is counted as rejected.
-TEST(FaultSuite, WrongIdDuplicateAndOutOfOrderCommandsDuringAnExpertEpisodeLeaveItBitIdentical) {
+// episode, `copies` times over: the episode is bit-identical to the in-process run, nothing is
+// counted as rejected, and no deadline is missed. Before physics's lockstep readers kept every
+// unread sample, such a flood evicted the expert's Command(k) from the reader's history under load
+// (1 missed deadline in a full suite run; 2 of 6 runs at ten copies).
+void flood_an_expert_episode(int copies) {
   const auto world = config::load_file<WorldConfig>(config_dir() / "world.yaml");
   const auto physics = config::load_file<physics::PhysicsConfig>(config_dir() / "physics.yaml");
   const auto expert = config::load_file<expert::ExpertConfig>(config_dir() / "expert.yaml");
@@ -217,20 +220,22 @@ TEST(FaultSuite, WrongIdDuplicateAndOutOfOrderCommandsDuringAnExpertEpisodeLeave
     states.push_back(*s);
     if (s->terminal) break;
     const std::uint32_t k = s->step;
-    if (k > 0) sent += send(kId, k - 1, kExpert) + send(kId, k - 1, kExpert);  // duplicates of a past step
-    if (k > 5) sent += send(kId, static_cast<std::uint32_t>(h.pick(k)), kExpert);  // out of order
-    sent += send(kId, kSteps + static_cast<std::uint32_t>(h.pick(1u << 30)), kExpert);  // beyond the episode
-    sent += send(kId, std::numeric_limits<std::uint32_t>::max(), kExpert);
-    sent += send(kId, k + 1 + static_cast<std::uint32_t>(h.pick(20)), h.boolean() ? kSnn : kExternal);  // near future
-    sent += send(kId, k, kExternal) + send(kId, k, kSnn);  // this step, not the active source
-    sent += send(kId + 1 + static_cast<std::uint32_t>(h.pick(1000)), k, kExpert);  // other episodes
-    sent += send(0, k, kExpert) + send(std::numeric_limits<std::uint32_t>::max(), k, kExpert);
-    sent += send(kId, k, static_cast<std::uint8_t>(4 + h.pick(252)));  // no such source
+    for (int copy = 0; copy < copies; ++copy) {
+      if (k > 0) sent += send(kId, k - 1, kExpert) + send(kId, k - 1, kExpert);  // duplicates of a past step
+      if (k > 5) sent += send(kId, static_cast<std::uint32_t>(h.pick(k)), kExpert);  // out of order
+      sent += send(kId, kSteps + static_cast<std::uint32_t>(h.pick(1u << 30)), kExpert);  // beyond the episode
+      sent += send(kId, std::numeric_limits<std::uint32_t>::max(), kExpert);
+      sent += send(kId, k + 1 + static_cast<std::uint32_t>(h.pick(20)), h.boolean() ? kSnn : kExternal);  // near future
+      sent += send(kId, k, kExternal) + send(kId, k, kSnn);  // this step, not the active source
+      sent += send(kId + 1 + static_cast<std::uint32_t>(h.pick(1000)), k, kExpert);  // other episodes
+      sent += send(0, k, kExpert) + send(std::numeric_limits<std::uint32_t>::max(), k, kExpert);
+      sent += send(kId, k, static_cast<std::uint8_t>(4 + h.pick(252)));  // no such source
+    }
   }
   const auto done = client.finished(kId);
   ASSERT_TRUE(done);
   EXPECT_EQ(done->outcome, EpisodeOutcome::Completed);
-  EXPECT_EQ(done->missed_deadlines, 0U);
+  EXPECT_EQ(done->missed_deadlines, 0U) << services.log("physics");
   EXPECT_EQ(done->rejected_commands, 0U) << "none of them answered the open step of the active source";
   ::testing::Test::RecordProperty("hostile_commands", sent);
   std::cout << "[fault] inputs tried: " << sent << " hostile commands during one " << kSteps << "-step episode\n";
@@ -241,6 +246,14 @@ TEST(FaultSuite, WrongIdDuplicateAndOutOfOrderCommandsDuringAnExpertEpisodeLeave
   for (std::size_t i = 0; i < states.size(); ++i) testing::expect_bit_identical(states[i], ref.states[i]);
   EXPECT_TRUE(testing::alive(services.pid("physics")));
   EXPECT_TRUE(testing::alive(services.pid("expert")));
+}
+
+TEST(FaultSuite, WrongIdDuplicateAndOutOfOrderCommandsDuringAnExpertEpisodeLeaveItBitIdentical) {
+  flood_an_expert_episode(1);
+}
+
+TEST(FaultSuite, TenTimesThatFloodStillMissesNoDeadlineAndLeavesTheEpisodeBitIdentical) {
+  flood_an_expert_episode(10);
 }
 
 }  // namespace

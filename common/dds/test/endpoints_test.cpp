@@ -6,6 +6,7 @@
 #include "spikeservo/testing/shm_files.hpp"
 
 #include <gtest/gtest.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <spikeservo/msg/CommandPubSubTypes.h>
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
@@ -101,6 +102,116 @@ TEST_F(EndpointsTest, ARecorderGetsTheStreamWrittenBeforeItMatchedAndALockstepRe
   }
   ASSERT_TRUE(live);
   EXPECT_EQ(c.step(), kEarly) << "it gets what is written after it matched";
+}
+
+// A flood of another writer's samples on a lockstep topic, as a hostile or broken participant
+// would send: physics's Command reader must still get the active source's Command(k). The
+// participants are in one process here, so Fast DDS's intraprocess shortcut is turned off: the
+// services are separate processes and talk through the transport, which is what is tested.
+class FloodTest : public EndpointsTest {
+ protected:
+  using CommandWriter = Writer<wire::CommandPubSubType>;
+  using CommandReader = Reader<wire::CommandPubSubType>;
+  static constexpr std::uint32_t kLegitStep = 4'000'000'000U;
+  static constexpr std::uint32_t kFlood = 3000;
+
+  FloodTest() {
+    eprosima::fastrtps::LibrarySettingsAttributes settings;
+    settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
+  }
+
+  struct Flood {
+    explicit Flood(FloodTest& t, std::string_view role)
+        : legit_p(t.options("legit")),
+          flood_p(t.options("flood")),
+          reader_p(t.options("reader")),
+          legit(legit_p, "rt/test/flood", qos::kStream),
+          flooder(flood_p, "rt/test/flood", qos::kStream),
+          reader(reader_p, "rt/test/flood", role) {
+      EXPECT_TRUE(legit.wait_for_matched(1, 10s) && flooder.wait_for_matched(1, 10s) && reader.wait_for_matched(2, 10s));
+    }
+    void write_legit() {
+      wire::Command c;
+      c.step(kLegitStep);
+      EXPECT_TRUE(legit.write(c));
+    }
+    // `batch` > 0: waits for the reader's acknowledgement after every `batch` samples, so that
+    // every sample reaches it (a burst can overflow the shared-memory port; the writer then
+    // repairs only what its history still holds).
+    void write_flood(std::uint32_t batch = 0) {
+      wire::Command c;
+      for (std::uint32_t k = 0; k < kFlood; ++k) {
+        c.step(k);
+        flooder.write(c);
+        if (batch > 0 && (k + 1) % batch == 0) {
+          EXPECT_TRUE(flooder.wait_for_acknowledgments(10s));
+        }
+      }
+    }
+    bool reader_full(std::chrono::seconds timeout = 10s) {
+      const auto until = std::chrono::steady_clock::now() + timeout;
+      while (reader.get().get_unread_count() < 1024 && std::chrono::steady_clock::now() < until) {
+        std::this_thread::sleep_for(5ms);
+      }
+      return reader.get().get_unread_count() == 1024;
+    }
+    // Takes until the flood's last sample arrived (or 10 s): whether Command(k) was among them.
+    // `legit_may_come_later`: Command(k) was refused by a full reader, and its writer sends it again
+    // on its own heartbeat, which may come after the flood's last sample.
+    bool drain_finds_legit(bool legit_may_come_later = false) {
+      bool legit_taken = false;
+      const auto until = std::chrono::steady_clock::now() + 10s;
+      wire::Command c;
+      while ((last_flood_step + 1 < kFlood || (legit_may_come_later && !legit_taken)) &&
+             std::chrono::steady_clock::now() < until) {
+        while (reader.take(c)) {
+          if (c.step() == kLegitStep) {
+            legit_taken = true;
+          } else {
+            EXPECT_TRUE(flood_taken == 0 || c.step() > last_flood_step) << "in order";
+            last_flood_step = c.step();
+            ++flood_taken;
+          }
+        }
+        std::this_thread::sleep_for(5ms);
+      }
+      return legit_taken;
+    }
+
+    Participant legit_p, flood_p, reader_p;
+    CommandWriter legit, flooder;
+    CommandReader reader;
+    std::uint32_t flood_taken = 0, last_flood_step = 0;
+  };
+};
+
+TEST_F(FloodTest, AStreamReaderLosesAnUnreadCommandToAFloodOfLaterSamples) {
+  // The control for the lockstep role below: KEEP_LAST 1024 evicts the oldest unread sample.
+  Flood f(*this, qos::kStream);
+  f.write_legit();
+  ASSERT_TRUE(f.legit.wait_for_acknowledgments(10s));
+  f.write_flood(100);
+  EXPECT_FALSE(f.drain_finds_legit());
+  EXPECT_EQ(f.flood_taken, 1024U);
+}
+
+TEST_F(FloodTest, ALockstepReaderKeepsAnUnreadCommandThroughAFlood) {
+  Flood f(*this, qos::kLockstep);
+  f.write_legit();
+  ASSERT_TRUE(f.legit.wait_for_acknowledgments(10s)) << "the reader holds Command(k) before the flood";
+  f.write_flood();
+  ASSERT_TRUE(f.reader_full()) << "the flood filled the reader";
+  EXPECT_TRUE(f.drain_finds_legit());
+  EXPECT_EQ(f.last_flood_step, kFlood - 1) << "what the full reader refused came again once it had room";
+}
+
+TEST_F(FloodTest, ACommandWrittenWhileALockstepReaderIsFullArrivesOnceItIsDrained) {
+  Flood f(*this, qos::kLockstep);
+  f.write_flood();
+  ASSERT_TRUE(f.reader_full());
+  f.write_legit();  // refused for now: the reader is full
+  EXPECT_TRUE(f.drain_finds_legit(true));
 }
 
 TEST_F(EndpointsTest, LatchedValueReachesALateJoiner) {

@@ -33,7 +33,7 @@ class CameraNode {
       : shutdown_(*rt.shutdown),
         cfg_(cfg),
         participant_(rt.participant),
-        state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
+        state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kLockstep),
         status_reader_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
         features_writer_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
         image_writer_(participant_, std::string(dds::topics::kCameraImage), dds::qos::kLatched),

@@ -24,7 +24,7 @@ class ExpertNode {
   ExpertNode(dds::NodeRuntime& rt, const ExpertConfig& cfg, const Eigen::Vector3d& target_W)
       : shutdown_(*rt.shutdown),
         participant_(rt.participant),
-        state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
+        state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kLockstep),
         command_writer_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
         reporter_(participant_, "expert"),
         expert_(cfg, target_W) {

@@ -35,7 +35,7 @@ class PhysicsNode {
         participant_(rt.participant),
         state_writer_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
         status_writer_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
-        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
+        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kLockstep),
         request_reader_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
         select_reader_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched),
         reporter_(participant_, "physics"),
@@ -44,12 +44,18 @@ class PhysicsNode {
              &state_writer_, &status_writer_, &command_reader_, &request_reader_, &select_reader_}) {
       reporter_.track(*e);
     }
-    idle_ws_.attach(request_reader_.data_condition()).attach(select_reader_.data_condition()).attach(shutdown_.guard());
+    // Idle, physics still drains its lockstep readers: they keep every unread sample (the
+    // lockstep QoS role), so undrained they would fill and make their writers resend.
+    idle_ws_.attach(request_reader_.data_condition())
+        .attach(select_reader_.data_condition())
+        .attach(command_reader_.data_condition())
+        .attach(shutdown_.guard());
     step_ws_.attach(command_reader_.data_condition()).attach(shutdown_.guard());
     if (cfg_.mode == PhysicsMode::Lockstep && cfg_.lockstep.await_features) {
-      features_reader_.emplace(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream);
+      features_reader_.emplace(participant_, std::string(dds::topics::kFeatures), dds::qos::kLockstep);
       reporter_.track(*features_reader_);
       step_ws_.attach(features_reader_->data_condition());
+      idle_ws_.attach(features_reader_->data_condition());
     }
     pace_ws_.attach(shutdown_.guard());
   }
@@ -63,6 +69,8 @@ class PhysicsNode {
         pending_request_ = take_request();
       }
       if (!pending_request_) {
+        discard_commands();  // no episode runs: nothing can answer one
+        discard_features();
         idle_ws_.wait(dds::NodeStatusReporter::kPeriod);
         continue;
       }
@@ -235,6 +243,12 @@ class PhysicsNode {
   void discard_commands() {
     wire::Command m;
     while (command_reader_.take(m)) ++ignored_;
+  }
+
+  void discard_features() {
+    if (!features_reader_) return;
+    while (features_reader_->take(features_msg_)) {
+    }
   }
 
   void log_rejection(const VelocityCommand& c, const std::string& why) {

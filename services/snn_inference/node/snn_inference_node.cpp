@@ -28,7 +28,7 @@ class SnnInferenceNode {
   SnnInferenceNode(dds::NodeRuntime& rt, SnnInference& core)
       : shutdown_(*rt.shutdown),
         participant_(rt.participant),
-        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
+        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kLockstep),
         weights_reader_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
         command_writer_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
         telemetry_writer_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),

@@ -31,6 +31,12 @@ inline constexpr std::string_view kStream = "stream";
 // `stream`, but transient-local, so what a writer wrote before it matched the recorder still
 // arrives (a reader profile; it matches the stream writers).
 inline constexpr std::string_view kRecorder = "recorder";
+// The readers a lockstep step waits on (physics: Command, Features; expert and camera: State;
+// snn_inference: Features): as `stream`, but an unread sample is never evicted by later ones (a
+// flood on the topic once evicted the active source's Command); a full reader makes reliable
+// writers resend after their next heartbeat instead (a reader profile; it matches the stream
+// writers). Its owner must drain it, also while idle.
+inline constexpr std::string_view kLockstep = "lockstep";
 // One-shot requests (episode_request): reliable, volatile, never replayed to a restarted node.
 inline constexpr std::string_view kRequest = "request";
 // Episode lifecycle (episode_status): reliable, transient-local, a few recent events.
