@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Stops services started by up.sh: SIGTERM, then SIGKILL after a timeout, then removes
-# Fast DDS shared-memory segments that no live process holds any more.
+# Stops services started by up.sh: SIGTERM, then SIGKILL after a timeout, then removes the
+# set's Fast DDS shared-memory files that no live process holds any more (deploy/shm_clean.sh).
 #
 #   deploy/down.sh [--run-dir D] [--timeout S] [service ...]   (default: every service in the run dir)
 set -euo pipefail
@@ -23,6 +23,7 @@ fi
 
 pids=()
 for svc in "${services[@]}"; do
+  record_shm "$svc"  # what it maps now, in case a SIGKILL below leaves it behind
   if pid=$(live_pid "$svc"); then
     kill -TERM "$pid" 2>/dev/null || true
     pids+=("$svc:$pid")
@@ -44,5 +45,17 @@ for svc in "${services[@]}"; do rm -f "$run_dir/$svc.pid"; done
 # The placement went with the last service of the set.
 any_live_service || rm -f "$run_dir/hosts.env"
 
-# A killed process leaves its shared memory behind; remove what no live process holds.
-bash "$(dirname "$0")/shm_clean.sh" || true
+# A killed process leaves its shared memory behind: remove what this set's services recorded and
+# this domain's ports, once no live process holds them. Other sets' files stay.
+lists=()
+for f in "$run_dir"/*.shm; do [ -e "$f" ] && lists+=(--owned "$f"); done
+domain=$(cat "$run_dir/domain" 2>/dev/null || domain_id)
+bash "$(dirname "$0")/shm_clean.sh" --domain "$domain" "${lists[@]}" || true
+# A list is done with once its service is down and every file it names is gone.
+for f in "$run_dir"/*.shm; do
+  [ -e "$f" ] || continue
+  svc=$(basename "$f" .shm)
+  live_pid "$svc" >/dev/null && continue
+  left=$(while read -r n; do if [ -e "/dev/shm/$n" ]; then echo "$n"; fi; done < "$f")
+  if [ -n "$left" ]; then echo "$left" > "$f"; else rm -f "$f"; fi
+done

@@ -64,3 +64,20 @@ live_pid() {
   [ "$(awk '{print $3}' "/proc/$pid/stat" 2>/dev/null)" != Z ] || return 1
   echo "$pid"
 }
+
+# Records in $run_dir/<service>.shm the Fast DDS shared-memory files the service (and its
+# children: the discovery server's watcher) maps now: its own segment and its peers', all on this
+# set's domain. down.sh's shm_clean.sh removes only such recorded files, and this domain's ports,
+# once nobody holds them. A file name is recorded once.
+record_shm() {
+  local svc=$1 pid list="$run_dir/$1.shm" p
+  pid=$(live_pid "$svc") || return 0
+  {
+    [ -f "$list" ] && cat "$list"
+    for p in "$pid" $(pgrep -P "$pid" 2>/dev/null); do
+      grep -o '/dev/shm/fast[^ ]*' "/proc/$p/maps" 2>/dev/null | sed 's|^/dev/shm/||; s/_el$//; s/_sl$//' | grep -v '^sem\.' || true
+    done
+  } | sort -u > "$list.tmp"
+  mv "$list.tmp" "$list"
+}
+

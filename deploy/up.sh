@@ -108,7 +108,11 @@ for svc in "${services[@]}"; do
 done
 
 wanted=$(IFS=,; echo "${reported[*]}")
-if [ -n "$wanted" ] && ! cli status --wait "$wanted" --timeout "$timeout" --quiet --log-level error; then
+connected=1
+[ -z "$wanted" ] || cli status --wait "$wanted" --timeout "$timeout" --quiet --log-level error || connected=0
+# Connected or not, the set's shared memory is recorded for down.sh (docs/architecture.md).
+for svc in "${services[@]}"; do record_shm "$svc"; done
+if [ $connected -eq 0 ]; then
   for svc in "${services[@]}"; do
     echo "--- $run_dir/$svc.log (last lines)" >&2
     tail -n 20 "$run_dir/$svc.log" >&2 || true

@@ -46,3 +46,10 @@ spikeservo_unit_test(multihost_test
   TIMEOUT 400)
 add_dependencies(multihost_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera
                  spikeservo_snn_inference spikeservo_snn_learner)
+
+spikeservo_unit_test(cleanup_test
+  SOURCES cleanup_test.cpp
+  DEPS spikeservo_test_support
+  LABELS multiprocess
+  TIMEOUT 180)
+add_dependencies(cleanup_test spikeservo spikeservo_physics spikeservo_expert)
