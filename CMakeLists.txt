@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
-project(spikeservo VERSION 0.1.0 LANGUAGES CXX)
+# C: the SNN policy exported as C99 (services/snn_core, deploy/mcu; docs/onboard.md) is built and
+# tested on the host too.
+project(spikeservo VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -4,9 +4,11 @@
 //   spikeservo-snn replay --weights W.safetensors --obs O.csv [--targets Y.csv]
 //                         [--grad-out G.safetensors] [--out R.csv] [--config C.yaml]
 //   spikeservo-snn init --seed S --out W.safetensors [--config C.yaml]
+//   spikeservo-snn export-c --weights W.safetensors --out DIR [--config C.yaml] [--prefix NAME]
 //
 // Exit codes: 0 success, 1 bad input (missing or malformed file), 2 bad usage or config.
 
+#include "spikeservo/snn/c_export.hpp"
 #include "spikeservo/snn/csv_table.hpp"
 #include "spikeservo/snn/snn_bptt.hpp"
 #include "spikeservo/snn/snn_checkpoint.hpp"
@@ -40,6 +42,10 @@ struct ReplayArgs {
 struct InitArgs {
   std::uint64_t seed = 0;
   std::string out, config;
+};
+
+struct ExportCArgs {
+  std::string weights, out, config, prefix = std::string(kDefaultCPrefix);
 };
 
 SnnConfig load_config(const std::string& path) {
@@ -107,6 +113,17 @@ int init(const InitArgs& a) {
   return 0;
 }
 
+int export_c(const ExportCArgs& a) {
+  if (!valid_c_prefix(a.prefix)) {
+    throw UsageError(fmt::format("--prefix '{}' is not a valid C name: use [a-z_][a-z0-9_]*, at most 40 characters", a.prefix));
+  }
+  const SnnConfig cfg = load_config(a.config);
+  const CExportResult r = export_c_module(a.weights, a.out, a.config.empty() ? nullptr : &cfg.model, a.prefix);
+  std::fprintf(stderr, "spikeservo-snn: wrote %s and %s (weights sha256 %s)\n", r.header.string().c_str(),
+               r.source.string().c_str(), r.provenance.weights_sha256.c_str());
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"spikeservo-snn: run the rate-decoded LIF policy on recorded observations (docs/snn.md)"};
   app.require_subcommand(1);
@@ -126,6 +143,13 @@ int run(int argc, char** argv) {
   ini->add_option("--out", i.out, "output weights (safetensors)")->required();
   ini->add_option("--config", i.config, "SNN config YAML (model sizes)");
 
+  ExportCArgs x;
+  CLI::App* xc = app.add_subcommand("export-c", "write the policy as a self-contained C99 module NAME.h + NAME.c (docs/onboard.md)");
+  xc->add_option("--weights", x.weights, "weights (safetensors)")->required();
+  xc->add_option("--out", x.out, "directory for NAME.h and NAME.c (created if missing)")->required();
+  xc->add_option("--config", x.config, "SNN config YAML: the weights' model config must equal its model section");
+  xc->add_option("--prefix", x.prefix, "NAME: file names and symbol prefix (default spikeservo_policy)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -133,6 +157,7 @@ int run(int argc, char** argv) {
   }
   try {
     if (rep->parsed()) return replay(r);
+    if (xc->parsed()) return export_c(x);
     return init(i);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "spikeservo-snn: %s\n", e.what());
