@@ -1,10 +1,16 @@
 // Hot paths of the SNN core: one inference control step (T = 8 internal steps, 128 LIF neurons)
 // and one 600-step training episode (forward, BPTT, Adam), plus the spike and synaptic-operation
-// counts per control step against a dense ANN of the same layer sizes (docs/snn.md, "Cost").
+// counts per control step against a dense ANN of the same layer sizes (docs/snn.md, "Cost"); and
+// the exported C module's step against SnnPolicy's on the same recorded evaluation
+// (docs/onboard.md).
 #include "spikeservo/common/process_tuning.hpp"
 #include "spikeservo/common/rng.hpp"
+#include "spikeservo/common/types.hpp"
+#include "spikeservo/snn/csv_table.hpp"
+#include "spikeservo/snn/snn_checkpoint.hpp"
 #include "spikeservo/snn/snn_policy.hpp"
 #include "spikeservo/snn/snn_trainer.hpp"
+#include "spikeservo_policy.h"
 
 #include <benchmark/benchmark.h>
 #include "spikeservo/common/benchmark_main.hpp"
@@ -78,6 +84,59 @@ void BM_InferenceStep(benchmark::State& state) {
   set_cost_counters(state, m, static_cast<double>(spikes) / static_cast<double>(steps));
 }
 BENCHMARK(BM_InferenceStep)->ArgName("leaky")->Arg(0)->Arg(1);
+
+// The recorded evaluation of test/data/onboard (the weights the exported module was built from),
+// clamped as snn_inference clamps it.
+std::vector<std::array<float, kObsDim>> recorded_obs() {
+  constexpr std::array<std::string_view, 6> header{"q", "dx", "dy", "s", "gx", "gy"};
+  const Eigen::MatrixXd csv = read_csv(SNN_ONBOARD_OBS, header);
+  std::vector<std::array<float, kObsDim>> out(static_cast<std::size_t>(csv.cols()));
+  for (Eigen::Index t = 0; t < csv.cols(); ++t) {
+    for (int j = 0; j < kObsDim; ++j) out[static_cast<std::size_t>(t)][static_cast<std::size_t>(j)] = static_cast<float>(csv(j, t));
+    clamp_observation(out[static_cast<std::size_t>(t)]);
+  }
+  return out;
+}
+
+// SnnPolicy<float> and the exported C (host-compiled, -O2 -ffp-contract=off) on the same weights
+// and observations, episode after episode.
+void BM_RecordedStepSnnPolicy(benchmark::State& state) {
+  const SnnWeights w = load_weights(SNN_ONBOARD_WEIGHTS);
+  SnnPolicy<float> policy(std::make_shared<const SnnModel<float>>(w.model, w.params));
+  const auto obs = recorded_obs();
+  std::size_t t = 0;
+  std::uint64_t spikes = 0;
+  for (auto _ : state) {
+    if (t == obs.size()) {
+      t = 0;
+      policy.reset();
+    }
+    const SnnStep<float> s = policy.step(Eigen::Map<const ObsVec<float>>(obs[t++].data()));
+    benchmark::DoNotOptimize(s);
+    spikes += s.spikes;
+  }
+  state.counters["spikes_per_step"] = static_cast<double>(spikes) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_RecordedStepSnnPolicy);
+
+void BM_RecordedStepExportedC(benchmark::State& state) {
+  const auto obs = recorded_obs();
+  spikeservo_policy_state s;
+  spikeservo_policy_reset(&s);
+  std::size_t t = 0;
+  std::uint64_t spikes = 0;
+  for (auto _ : state) {
+    if (t == obs.size()) {
+      t = 0;
+      spikeservo_policy_reset(&s);
+    }
+    float cmd[3];
+    spikes += spikeservo_policy_step(&s, obs[t++].data(), cmd);
+    benchmark::DoNotOptimize(cmd);
+  }
+  state.counters["spikes_per_step"] = static_cast<double>(spikes) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_RecordedStepExportedC);
 
 void BM_TrainEpisode600(benchmark::State& state) {
   const SnnConfig cfg = bench_config(state);
