@@ -19,6 +19,9 @@ packages=(
   zlib1g-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the SNN exported as C for the Crazyflie's STM32F405: cross compiler, its C library, and the
+  # emulator the MCU test runs it in (docs/onboard.md)
+  gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
   # scripts: process control, JSON in shell, network namespaces
   procps psmisc iproute2 python3
   # the evaluation report's figures

@@ -119,3 +119,5 @@ if(SPIKESERVO_BUILD_TESTS)
   endif()
 endif()
 
+# The emulated STM32F405 build of the exported module and its host twin (deploy/mcu).
+include(${PROJECT_SOURCE_DIR}/deploy/mcu/mcu.cmake)
