@@ -5,7 +5,8 @@
  *
  * and the two outputs must be identical (snn_mcu_test). Lines starting with '#' are the
  * emulated build's measurements: SysTick ticks per step for the policy and for a dense ANN of the
- * same sizes, and a calibration of ticks per instruction (docs/onboard.md).
+ * same sizes, of the projection and of the projection with fc2, and a calibration of ticks per
+ * instruction (docs/onboard.md).
  *
  * The module's .c is included, so this is one translation unit: the dense-ANN baseline uses the
  * very weight arrays and projection of the module. newlib's printf has no %a, hence the hex.
@@ -107,6 +108,18 @@ int main(void) {
     const uint32_t start = ticks_now();
     dense_ann_step(onboard_obs[t], cmd);
     printf("#ann_ticks %d %lu\n", t, (unsigned long)ticks_since(start));
+  }
+  for (t = 0; t < ONBOARD_OBS_STEPS; ++t) {
+    /* Where a step goes: the projection alone, then the projection and fc2. */
+    float h[P_HIDDEN], x[P_NEURONS];
+    int n;
+    uint32_t start = ticks_now(), project;
+    P(project)(onboard_obs[t], h);
+    project = ticks_since(start);
+    start = ticks_now();
+    P(project)(onboard_obs[t], h);
+    for (n = 0; n < P_NEURONS; n += 4) (void)P(fc2_block)(h, n, x + n);
+    printf("#part_ticks %d project %lu project_fc2 %lu\n", t, (unsigned long)project, (unsigned long)ticks_since(start));
   }
   {
     /* Ticks per instruction: ten calls of 1,000 NOPs (10 x 1,002 instructions with the bl and
