@@ -5,9 +5,9 @@
 // Tolerance. The module's exp has Eigen's rounding sequence, so the projection, every LIF state
 // and every spike are bit-identical to SnnPolicy: spike counts must be equal at every step. Its
 // tanh is its own (glibc's tanhf is not portable to the MCU); the two differ by at most
-// kTanhUlp ulp, i.e. |d tanh| <= kTanhUlp * 2^-24 * 2 (values below 1), times v_max <= 0.4 m/s,
-// and the leaky stages are a convex average that does not grow it: about 1e-7 m/s. 1e-6 m/s is
-// ten times that and still a thousandth of the smallest command resolution anyone flies.
+// kTanhUlp ulp, i.e. |d tanh| <= kTanhUlp * 2^-24 (values below 1), times v_max <= 0.4 m/s, and
+// the leaky stages are a convex average that does not grow it: under 1e-7 m/s. 1e-6 m/s leaves
+// a margin of ten and more, and is five orders of magnitude below the commands' range.
 #include "c_module_probe.h"
 #include "paper_readout.h"
 #include "spikeservo/common/types.hpp"
