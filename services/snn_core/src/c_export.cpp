@@ -246,6 +246,13 @@ CExportResult export_c_module(const fs::path& weights, const fs::path& out_dir, 
   } catch (const std::runtime_error& e) {
     throw CheckpointError(e.what());
   }
+  // A safetensors file opens with its header's length (8 bytes) and the JSON header: say so
+  // plainly for a file that does not, rather than report a nonsensical header length.
+  if (bytes.size() < 10 || bytes[8] != '{') {
+    throw CheckpointError(fmt::format("{}: not a safetensors file (it does not start with a header length and a "
+                                      "JSON header), so not SNN weights",
+                                      weights.string()));
+  }
   // Everything that can be wrong with the input is found here, before anything is written.
   const SnnWeights w = decode_weights(bytes, weights.string(), expected);
   CExportResult result;

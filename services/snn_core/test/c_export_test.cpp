@@ -249,7 +249,7 @@ TEST_F(SnnExportC, BadInputIsRefusedNamingTheFileAndLeavesTheOutputAsItWas) {
   const std::vector<std::pair<std::string, std::string>> cases{
       {"grad.safetensors", "not a spikeservo-snn-weights file"},
       {"train.safetensors", "not a spikeservo-snn-weights file"},
-      {"text.safetensors", "text.safetensors: "},
+      {"text.safetensors", "not a safetensors file"},
       {"shape.safetensors", "tensor \"fc2.weight\" has shape [127, 64], expected [128, 64]"},
       {"nan.safetensors", "tensor \"readout.bias\" holds a non-finite value (nan) at [1]"},
       {"missing.safetensors", "missing.safetensors"},
