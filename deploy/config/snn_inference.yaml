@@ -10,6 +10,11 @@
 # SnnWeights arrive (physics's watchdog then holds the vehicle).
 weights_file: ""
 
+# Accepted SnnWeights sets kept for episodes that name the version they fly (the learner's, with
+# several workers in flight at once; EpisodeRequest.snn_weights_version). At least the number of
+# workers plus one.
+weights_kept: 8
+
 # The model this service runs (docs/snn.md). Weights whose model.* metadata or tensor shapes
 # differ are rejected; a file without metadata (e.g. saved by torch) is read with this one.
 model:

@@ -89,6 +89,9 @@ std::optional<VelocityCommand> from_msg(const wire::Command& m) {
 void to_msg(const VehicleState& s, wire::State& m) {
   m.episode_id(s.episode_id);
   m.step(s.step);
+  m.episode_seed(s.episode.seed);
+  m.episode_steps(s.episode.num_steps);
+  m.snn_weights_version(s.episode.snn_weights_version);
   m.sim_time_s(s.sim_time_s);
   m.p_w(vec(s.body.p_W));
   m.v_w(vec(s.body.v_W));
@@ -121,6 +124,7 @@ std::optional<VehicleState> from_msg(const wire::State& m) {
   VehicleState s;
   s.episode_id = m.episode_id();
   s.step = m.step();
+  s.episode = {m.episode_seed(), m.episode_steps(), m.snn_weights_version()};
   s.sim_time_s = m.sim_time_s();
   s.body.p_W = vec(m.p_w());
   s.body.v_W = vec(m.v_w());
@@ -152,6 +156,7 @@ wire::EpisodeRequest to_msg(const EpisodeRequest& r) {
   auto& schedule = m.source_schedule();
   schedule.resize(r.source_schedule.size());
   for (std::size_t k = 0; k < schedule.size(); ++k) schedule[k] = source_to_wire(r.source_schedule[k]);
+  m.snn_weights_version(r.snn_weights_version);
   return m;
 }
 
@@ -171,6 +176,7 @@ std::optional<EpisodeRequest> from_msg(const wire::EpisodeRequest& m) {
     if (!s) return std::nullopt;
     r.source_schedule.push_back(*s);
   }
+  r.snn_weights_version = m.snn_weights_version();
   return r;
 }
 
@@ -238,6 +244,9 @@ wire::Features to_msg(const FeatureVector& f) {
   wire::Features m;
   m.episode_id(f.episode_id);
   m.step(f.step);
+  m.episode_seed(f.episode.seed);
+  m.episode_steps(f.episode.num_steps);
+  m.snn_weights_version(f.episode.snn_weights_version);
   m.q(f.o[0]);
   m.dx(f.o[1]);
   m.dy(f.o[2]);
@@ -256,6 +265,7 @@ FeatureVector from_msg(const wire::Features& m) {
   FeatureVector f;
   f.episode_id = m.episode_id();
   f.step = m.step();
+  f.episode = {m.episode_seed(), m.episode_steps(), m.snn_weights_version()};
   f.o = {m.q(), m.dx(), m.dy(), m.s(), m.gx(), m.gy()};
   f.valid = m.valid();
   f.visible = m.visible();

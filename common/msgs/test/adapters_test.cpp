@@ -7,10 +7,11 @@ namespace {
 
 namespace wire = spikeservo::msg;
 
-TEST(AdaptersTest, VehicleStateRoundTripsBitForBit) {
+TEST(AdaptersTest, VehicleStateRoundTripsEveryFieldBitForBit) {
   VehicleState s;
   s.episode_id = 7;
   s.step = 123;
+  s.episode = {0xFEDCBA9876543210ULL, 600, 41};
   s.sim_time_s = 4.92;
   s.body.p_W = {0.1 / 3.0, -1.0 / 7.0, 0.8};
   s.body.v_W = {1e-17, -0.3, 0.25};
@@ -29,6 +30,12 @@ TEST(AdaptersTest, VehicleStateRoundTripsBitForBit) {
   s.rejected_commands = 2;
   const auto back = from_msg(to_msg(s));
   ASSERT_TRUE(back);
+  EXPECT_EQ(back->episode_id, 7U);
+  EXPECT_EQ(back->step, 123U);
+  EXPECT_EQ(back->episode.seed, s.episode.seed);
+  EXPECT_EQ(back->episode.num_steps, 600U);
+  EXPECT_EQ(back->episode.snn_weights_version, 41U);
+  EXPECT_EQ(back->sim_time_s, 4.92);
   EXPECT_EQ(back->body.p_W, s.body.p_W);
   EXPECT_EQ(back->body.v_W, s.body.v_W);
   EXPECT_EQ(back->body.q_WB.coeffs(), s.body.q_WB.coeffs());
@@ -36,16 +43,21 @@ TEST(AdaptersTest, VehicleStateRoundTripsBitForBit) {
   EXPECT_EQ(back->active_source, CommandSource::Snn);
   EXPECT_EQ(back->applied_source, CommandSource::Expert);
   EXPECT_EQ(back->applied_v_W, s.applied_v_W);
+  EXPECT_EQ(back->applied_yaw_rate_radps, 0.01);
   EXPECT_EQ(back->motor_pwm, s.motor_pwm);
   EXPECT_EQ(back->rotor_speed_radps, s.rotor_speed_radps);
-  EXPECT_TRUE(back->crashed);
   EXPECT_TRUE(back->terminal);
+  EXPECT_TRUE(back->crashed);
   EXPECT_FALSE(back->out_of_bounds);
   EXPECT_TRUE(back->watchdog_active);
   EXPECT_EQ(back->missed_deadlines, 3U);
   EXPECT_EQ(back->rejected_commands, 2U);
-  EXPECT_EQ(back->step, 123U);
-  EXPECT_EQ(back->sim_time_s, 4.92);
+  s.crashed = false;
+  s.out_of_bounds = true;
+  const auto flags = from_msg(to_msg(s));
+  ASSERT_TRUE(flags);
+  EXPECT_FALSE(flags->crashed);
+  EXPECT_TRUE(flags->out_of_bounds);
 }
 
 TEST(AdaptersTest, CommandRoundTripsAndUnknownSourceIsRejected) {
@@ -62,14 +74,17 @@ TEST(AdaptersTest, CommandRoundTripsAndUnknownSourceIsRejected) {
 
 TEST(AdaptersTest, EpisodeRequestAndStatusRoundTrip) {
   EpisodeRequest r{11, 0xFFFFFFFFFFFFFFFFULL, {{-1.5, 0.5, 0.8}, 0.1}, 3, CommandSource::Snn,
-                   {CommandSource::Expert, CommandSource::Snn, CommandSource::External}};
+                   {CommandSource::Expert, CommandSource::Snn, CommandSource::External}, 17};
   const auto r2 = from_msg(to_msg(r));
   ASSERT_TRUE(r2);
+  EXPECT_EQ(r2->episode_id, 11U);
   EXPECT_EQ(r2->seed, r.seed);
   EXPECT_EQ(r2->pose.p_W, r.pose.p_W);
+  EXPECT_EQ(r2->pose.yaw_rad, 0.1);
   EXPECT_EQ(r2->num_steps, 3U);
   EXPECT_EQ(r2->source, CommandSource::Snn);
   EXPECT_EQ(r2->source_schedule, r.source_schedule);
+  EXPECT_EQ(r2->snn_weights_version, 17U);
   auto bad_schedule = to_msg(r);
   bad_schedule.source_schedule()[1] = 9;
   EXPECT_FALSE(from_msg(bad_schedule)) << "an unknown source anywhere in the schedule rejects the request";
@@ -108,16 +123,27 @@ TEST(AdaptersTest, SourceSelectRejectsNoneAndInvalidSteps) {
 
 TEST(AdaptersTest, FeaturesAndTelemetryRoundTrip) {
   FeatureVector f;
+  f.episode_id = 4;
   f.step = 5;
+  f.episode = {99, 250, 3};
   f.o = {1.0F, -0.5F, 0.25F, 0.1F, -1.0F, 1.0F};
   f.visible = true;
   f.valid = false;
+  f.frames_since_seen = 12;
   f.corners_px = {1, 2, 3, 4, 5, 6, 7, 8};
+  f.compute_time_s = 6.5e-4;
   const FeatureVector f2 = from_msg(to_msg(f));
+  EXPECT_EQ(f2.episode_id, 4U);
+  EXPECT_EQ(f2.step, 5U);
+  EXPECT_EQ(f2.episode.seed, 99U);
+  EXPECT_EQ(f2.episode.num_steps, 250U);
+  EXPECT_EQ(f2.episode.snn_weights_version, 3U);
   EXPECT_EQ(f2.o, f.o);
-  EXPECT_EQ(f2.corners_px, f.corners_px);
-  EXPECT_TRUE(f2.visible);
   EXPECT_FALSE(f2.valid);
+  EXPECT_TRUE(f2.visible);
+  EXPECT_EQ(f2.frames_since_seen, 12U);
+  EXPECT_EQ(f2.corners_px, f.corners_px);
+  EXPECT_EQ(f2.compute_time_s, 6.5e-4);
 
   SnnTelemetrySample t{1, 2, 0.12F, 123, 4, {0.1F, 0.2F, 0.3F}, 1e-5};
   const SnnTelemetrySample t2 = from_msg(to_msg(t));

@@ -26,7 +26,7 @@ void BM_CameraFrame(benchmark::State& state) {
   const WorldConfig world;
   const CameraConfig cfg = config_for(width);
   CameraPipeline p(world, cfg);
-  p.reset(1, 1);
+  p.reset(1);
   FrameTiming sum;
   std::uint32_t k = 0;
   int visible = 0;
@@ -65,7 +65,7 @@ void BM_CameraApproach600(benchmark::State& state) {
   double total = 0.0;
   std::int64_t frames = 0;
   for (auto _ : state) {
-    p.reset(1, 1);
+    p.reset(1);
     for (std::uint32_t k = 0; k < 600; ++k) {
       VehicleState s;
       s.episode_id = 1;

@@ -1,7 +1,6 @@
 #include "camera_node.hpp"
 
 #include "spikeservo/camera/camera_pipeline.hpp"
-#include "spikeservo/camera/episode_seeds.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/node_status_reporter.hpp"
@@ -12,7 +11,6 @@
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 #include <spikeservo/msg/CameraImagePubSubTypes.h>
-#include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
 #include <spikeservo/msg/FeaturesPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
@@ -34,17 +32,15 @@ class CameraNode {
         cfg_(cfg),
         participant_(rt.participant),
         state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kLockstep),
-        status_reader_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
         features_writer_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
         image_writer_(participant_, std::string(dds::topics::kCameraImage), dds::qos::kLatched),
         reporter_(participant_, "camera"),
         pipeline_(world, cfg) {
     for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
-             &state_reader_, &status_reader_, &features_writer_, &image_writer_}) {
+             &state_reader_, &features_writer_, &image_writer_}) {
       reporter_.track(*e);
     }
     ws_.attach(state_reader_.data_condition()).attach(shutdown_.guard());
-    seed_ws_.attach(status_reader_.data_condition()).attach(shutdown_.guard());
   }
 
   void run() {
@@ -60,32 +56,6 @@ class CameraNode {
   }
 
  private:
-  void take_statuses() {
-    wire::EpisodeStatus m;
-    while (status_reader_.take(m)) {
-      if (m.event() == wire::EpisodeStatus_Constants::EVENT_STARTED) seeds_.started(m.episode_id(), m.seed());
-    }
-  }
-
-  // The episode seed comes with physics's STARTED status; State(0) may overtake it (another topic),
-  // so wait for it briefly. Without it, the episode id seeds the noise (logged). After a wait that
-  // timed out, States of unannounced episodes do not wait until the next STARTED (EpisodeSeeds).
-  std::uint64_t seed_for(std::uint32_t episode_id) {
-    const auto deadline = Clock::now() + 1s;
-    for (;;) {
-      take_statuses();
-      if (const auto seed = seeds_.find(episode_id)) return *seed;
-      if (!seeds_.worth_waiting() || Clock::now() >= deadline || shutdown_.requested()) break;
-      seed_ws_.wait_until(deadline);
-    }
-    if (seeds_.worth_waiting()) seeds_.missed();
-    if (++unseeded_ <= 10 || unseeded_ % 1000 == 0) {
-      spdlog::warn("no EpisodeStatus(STARTED) for episode {}: seeding the camera with the episode id{}", episode_id,
-                   unseeded_ == 10 ? " (logged every 1000th from now on)" : "");
-    }
-    return episode_id;
-  }
-
   void handle_state() {
     if (state_msg_.terminal()) {
       reporter_.set_state(dds::NodeState::Idle);
@@ -98,13 +68,9 @@ class CameraNode {
                    state_msg_.step());
       return;
     }
-    // A new id, or the same id requested again (State(0) once more): the time surface and the
-    // noise stream start over, so a re-run reproduces the first one.
-    if (state->episode_id != episode_id_ || state->step == 0) {
-      episode_id_ = state->episode_id;
-      pipeline_.reset(episode_id_, seed_for(episode_id_));
-      reporter_.set_state(dds::NodeState::Running);
-    }
+    // The pipeline starts an episode over itself (a new id, or State(0) again), seeded from the
+    // State's episode context, so a re-run reproduces the first one.
+    reporter_.set_state(dds::NodeState::Running);
     const FeatureVector& f = pipeline_.process(*state);
     if (!f.valid) {
       ++invalid_;
@@ -156,19 +122,14 @@ class CameraNode {
   const CameraConfig& cfg_;
   dds::Participant participant_;
   dds::Reader<wire::StatePubSubType> state_reader_;
-  dds::Reader<wire::EpisodeStatusPubSubType> status_reader_;
   dds::Writer<wire::FeaturesPubSubType> features_writer_;
   dds::Writer<wire::CameraImagePubSubType> image_writer_;
   dds::NodeStatusReporter reporter_;
   dds::WaitSet ws_;
-  dds::WaitSet seed_ws_;
   CameraPipeline pipeline_;
   wire::State state_msg_;
   wire::CameraImage image_msg_;
   cv::Mat small_;
-  EpisodeSeeds seeds_;
-  std::uint64_t unseeded_ = 0;
-  std::uint32_t episode_id_ = 0;
   std::uint64_t frames_ = 0;
   std::uint64_t invalid_ = 0;
   Clock::time_point last_image_{};

@@ -39,22 +39,21 @@ CameraPipeline::CameraPipeline(const WorldConfig& world, const CameraConfig& con
       events_(camera_.width(), camera_.height(), config.events),
       extractor_(config, camera_) {}
 
-void CameraPipeline::reset(std::uint32_t episode_id, std::uint64_t episode_seed) {
+void CameraPipeline::reset(std::uint64_t episode_seed) {
   renderer_.reset(derive_seed(episode_seed, kSeedStreamCamera));
   events_.reset();
   extractor_.reset();
   detection_.reset();
   track_roi_.reset();
-  episode_id_ = episode_id;
-  started_ = true;
 }
 
 const FeatureVector& CameraPipeline::process(const VehicleState& state) {
   const auto t0 = Clock::now();
-  if (!started_ || state.episode_id != episode_id_) reset(state.episode_id, state.episode_id);
+  if (episode_.begins(state.episode_id, state.step)) reset(state.episode.seed);
   const BodyState& b = state.body;
   if (!b.p_W.allFinite() || !b.q_WB.coeffs().allFinite() || b.q_WB.norm() < 1e-9) {
     features_ = extractor_.invalid(state.episode_id, state.step);
+    features_.episode = state.episode;
     detection_.reset();
     track_roi_.reset();
     timing_ = FrameTiming{};
@@ -80,6 +79,7 @@ const FeatureVector& CameraPipeline::process(const VehicleState& state) {
     events_.update(image, state.sim_time_s, cv::Rect());  // nothing watched: references lapse
   }
   features_ = extractor_.compute(state.episode_id, state.step, state.sim_time_s, detection_, flow);
+  features_.episode = state.episode;
   const auto t3 = Clock::now();
   timing_ = FrameTiming{seconds(t0, t1), seconds(t1, t2), seconds(t2, t3), seconds(t0, t3)};
   features_.compute_time_s = timing_.total_s;

@@ -10,8 +10,9 @@ namespace spikeservo::camera {
 namespace {
 
 VehicleState state_at(Eigen::Vector3d p, std::uint32_t step = 0, double roll = 0, double pitch = 0, double yaw = 0,
-                      std::uint32_t episode = 1) {
+                      std::uint32_t episode = 1, std::uint64_t seed = 7) {
   VehicleState s;
+  s.episode.seed = seed;
   s.episode_id = episode;
   s.step = step;
   s.sim_time_s = 0.04 * step;
@@ -25,7 +26,7 @@ class CameraPipelineTest : public ::testing::Test {
  protected:
   // One frame from a fresh episode at pose p.
   FeatureVector look(const VehicleState& s) {
-    pipeline_.reset(s.episode_id, 7);
+    pipeline_.reset(s.episode.seed);
     return pipeline_.process(s);
   }
   WorldConfig world_;
@@ -96,7 +97,6 @@ TEST_F(CameraPipelineTest, ScaleShrinksMonotonicallyWithDistance) {
 // Flies the camera along a straight line at constant velocity and returns the features of the
 // last frame.
 FeatureVector fly(CameraPipeline& p, Eigen::Vector3d start, Eigen::Vector3d v_W, int frames = 8) {
-  p.reset(1, 3);
   FeatureVector f;
   for (int k = 0; k < frames; ++k) f = p.process(state_at(start + v_W * 0.04 * k, static_cast<std::uint32_t>(k)));
   return f;
@@ -131,7 +131,6 @@ TEST_F(CameraPipelineTest, TheMarkerIsSeenAtStepZeroFromAtLeast99PercentOfThePap
 }
 
 TEST_F(CameraPipelineTest, LosingTheMarkerHoldsTheLastObservationWhileItDecays) {
-  pipeline_.reset(1, 1);
   const auto seen = pipeline_.process(state_at({0.0, 0.3, 0.9}, 0));
   ASSERT_TRUE(seen.visible);
   EXPECT_EQ(seen.o[0], kQVisible);
@@ -162,7 +161,6 @@ TEST_F(CameraPipelineTest, NonFinitePoseIsFlaggedInvalidAndNothingBreaks) {
 }
 
 TEST_F(CameraPipelineTest, EveryFeatureStaysFiniteAndInRangeFromWildPoses) {
-  pipeline_.reset(1, 11);
   Rng rng(5);
   for (std::uint32_t k = 0; k < 300; ++k) {
     const Eigen::Vector3d p(rng.uniform(-3.4, 2.15), rng.uniform(-2.4, 2.4), rng.uniform(0.02, 2.9));
@@ -180,11 +178,10 @@ TEST_F(CameraPipelineTest, EveryFeatureStaysFiniteAndInRangeFromWildPoses) {
 TEST_F(CameraPipelineTest, FramesAndFeaturesAreDeterministicForASeed) {
   auto run = [&](std::uint64_t seed) {
     CameraPipeline p(world_, cfg_);
-    p.reset(1, seed);
     std::vector<float> out;
     std::vector<std::uint8_t> last;
     for (std::uint32_t k = 0; k < 10; ++k) {
-      const auto f = p.process(state_at({-1.0 + 0.01 * k, 0.2, 0.85}, k, 0.02, 0.05));
+      const auto f = p.process(state_at({-1.0 + 0.01 * k, 0.2, 0.85}, k, 0.02, 0.05, 0, 1, seed));
       out.insert(out.end(), f.o.begin(), f.o.end());
     }
     last.assign(p.frame().datastart, p.frame().dataend);
@@ -193,7 +190,7 @@ TEST_F(CameraPipelineTest, FramesAndFeaturesAreDeterministicForASeed) {
   const auto a = run(42), b = run(42), c = run(43);
   EXPECT_EQ(a.first, b.first);
   EXPECT_EQ(a.second, b.second);
-  EXPECT_NE(a.second, c.second) << "another seed, other noise";
+  EXPECT_NE(a.second, c.second) << "another seed (from the State's episode context), other noise";
 }
 
 TEST_F(CameraPipelineTest, TheViewIsNotTriviallyClean) {

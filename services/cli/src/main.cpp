@@ -3,6 +3,7 @@
 // 2 bad usage or config, 3 nothing answered in time.
 
 #include "spikeservo/common/duration.hpp"
+#include "spikeservo/common/episode_ids.hpp"
 #include "spikeservo/cli/cli_config.hpp"
 #include "spikeservo/cli/cli_core.hpp"
 #include "spikeservo/common/initial_pose.hpp"
@@ -89,11 +90,7 @@ EpisodeRequest make_request(const EpisodeArgs& a, const WorldConfig& world) {
     if (a.pose.size() != 3) throw std::invalid_argument("--pose takes three numbers: x y z");
     r.pose.p_W = {a.pose[0], a.pose[1], a.pose[2]};
   }
-  // Any id unique among recent episodes will do: it only pairs the request with its status.
-  const auto now = static_cast<std::uint64_t>(Clock::now().time_since_epoch().count());
-  r.episode_id = a.episode_id != 0 ? a.episode_id
-                                   : static_cast<std::uint32_t>((now ^ (static_cast<std::uint64_t>(getpid()) << 20)) %
-                                                                2'000'000'000ULL) + 1;
+  r.episode_id = a.episode_id != 0 ? a.episode_id : episode_id_base();
   return r;
 }
 

@@ -3,6 +3,7 @@
 #include "camera_image_frame.hpp"
 
 #include "spikeservo/common/duration.hpp"
+#include "spikeservo/common/episode_ids.hpp"
 #include "spikeservo/common/initial_pose.hpp"
 #include "spikeservo/common/rng.hpp"
 #include "spikeservo/dds/endpoints.hpp"
@@ -101,7 +102,7 @@ class Runner {
     have_state_.assign(o_.steps, 0);
     run_ = &run;
     frames_.clear();
-    id_ = id_base_ + runs_++;
+    id_ = ids_.next();
     finished_.reset();
     EpisodeRequest r = seeded_request(id_, seed, o_.steps, task_, c);
     r.pose = pose;  // the caller's, drawn from the same seed
@@ -257,8 +258,7 @@ class Runner {
   std::vector<std::uint8_t> have_state_;
   std::optional<EpisodeStatus> finished_;
   std::uint32_t id_ = 0;
-  std::uint32_t id_base_ = 1 + static_cast<std::uint32_t>((static_cast<std::uint64_t>(getpid()) << 16) % 0x40000000ULL);
-  std::uint32_t runs_ = 0;
+  EpisodeIds ids_;
 };
 
 void write_csv(const std::filesystem::path& path, const EvalRun& r) {

@@ -21,11 +21,10 @@ void PidExpert::reset() {
 }
 
 VelocityCommand PidExpert::command(const VehicleState& s) {
-  if (s.step == 0 || s.episode_id != episode_id_) reset();
+  if (episode_.begins(s.episode_id, s.step)) reset();
   // dt from simulated time, so the expert follows whatever control period physics runs.
   const double dt = fresh_ ? 0.0 : std::max(0.0, s.sim_time_s - last_time_s_);
   fresh_ = false;
-  episode_id_ = s.episode_id;
   last_time_s_ = s.sim_time_s;
 
   const Eigen::Vector3d e = target_W_ - s.body.p_W;

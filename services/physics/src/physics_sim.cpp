@@ -264,6 +264,7 @@ void PhysicsSim::fill_state() {
   VehicleState& s = state_;
   s.episode_id = request_.episode_id;
   s.step = step_;
+  s.episode = {request_.seed, request_.num_steps, request_.snn_weights_version};
   s.sim_time_s = static_cast<double>(step_) * config_.control_period_s;
   s.body = bullet_.body();
   s.active_source = active_;

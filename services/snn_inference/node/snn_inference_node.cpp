@@ -53,10 +53,9 @@ class SnnInferenceNode {
     reporter_.set_state(dds::NodeState::Idle);
     while (!shutdown_.requested()) {
       ws_.wait(dds::NodeStatusReporter::kPeriod);
-      // Weights first, so weights acknowledged before an episode's request are pending before
-      // its first Features. Episode boundaries come from the Features themselves (a new id, or
-      // step 0): EpisodeRequest has physics as its only reader, because requesters treat "my
-      // writer matched a reader and it acknowledged" as "physics has the request".
+      // Weights first, so weights acknowledged before an episode's request are there before its
+      // first Features. Episode boundaries, and the weights version an episode flies, come from
+      // the Features themselves (EpisodeTracker, EpisodeContext).
       drain_weights();
       while (features_reader_.take(features_msg_)) answer();
       // The detail line is formatted here, at most every status period, not per control step.
@@ -103,8 +102,12 @@ class SnnInferenceNode {
     if (!a) {
       if (warned_episode_ != f.episode_id) {
         warned_episode_ = f.episode_id;
-        spdlog::warn("episode {}: no weights to fly (no weights file, no SnnWeights received): not answering",
-                     f.episode_id);
+        if (core_.missing()) {
+          spdlog::error("{}: not answering", *core_.missing());
+        } else {
+          spdlog::warn("episode {}: no weights to fly (no weights file, no SnnWeights received): not answering",
+                       f.episode_id);
+        }
       }
       reporter_.set_state(dds::NodeState::Idle);
       reporter_.set_progress(f.episode_id, f.step);
@@ -120,7 +123,7 @@ class SnnInferenceNode {
 
   void update_detail() {
     const auto& active = core_.active();
-    const auto& pending = core_.pending();
+    const auto pending = core_.pending();
     std::string d = fmt::format("commands={} weights={}", answered_, active ? fmt::format("v{}", active->version) : "none");
     if (pending) d += fmt::format(" pending=v{}", pending->version);
     reporter_.set_detail(std::move(d));

@@ -11,7 +11,10 @@
 
 namespace spikeservo::snn_inference {
 
-void SnnInferenceConfig::validate(const config::Checker& at) const { model.validate(at.at("model")); }
+void SnnInferenceConfig::validate(const config::Checker& at) const {
+  model.validate(at.at("model"));
+  at.in_range("weights_kept", weights_kept, 1U, 64U);
+}
 
 namespace {
 
@@ -36,27 +39,42 @@ void SnnInference::load_file(const std::filesystem::path& path) {
     // CheckpointError messages start with the file name.
     throw config::ConfigError(fmt::format("cannot load weights: {}", e.what()));
   }
-  fly(std::move(model), WeightsInfo{0, 0, 0, path.string(), {}});
+  fly({WeightsInfo{0, 0, 0, path.string(), {}}, std::move(model)});
+}
+
+namespace {
+bool same_set(const WeightsInfo& w, std::uint32_t version, std::uint32_t crc32) {
+  return w.source == "SnnWeights" && w.version == version && w.crc32 == crc32;
+}
+}  // namespace
+
+std::optional<WeightsInfo> SnnInference::pending() const {
+  if (!newest_) return std::nullopt;
+  const WeightsInfo& n = kept_[*newest_].info;
+  if (active_info_ && same_set(*active_info_, n.version, n.crc32)) return std::nullopt;
+  return n;
 }
 
 OfferResult SnnInference::offer(const SnnWeightsUpdate& u) {
-  const auto same = [&](const std::optional<WeightsInfo>& w) {
-    return w && w->source == "SnnWeights" && w->version == u.version && w->crc32 == u.crc32;
-  };
-  if (same(active_info_)) {
+  if (newest_ && same_set(kept_[*newest_].info, u.version, u.crc32)) {
+    const bool flying = active_info_ && same_set(*active_info_, u.version, u.crc32);
+    return {OfferOutcome::Duplicate,
+            fmt::format("ignored SnnWeights version {}: already {}", u.version, flying ? "flying" : "the newest")};
+  }
+  if (active_info_ && same_set(*active_info_, u.version, u.crc32)) {
     // A publisher that restarted from a checkpoint re-announces what it last stood behind; a set
     // it published after that checkpoint (and is about to publish again, or not) must not fly.
-    if (pending_info_) {
-      std::string message = fmt::format("SnnWeights version {} announced again: withdrew pending version {}", u.version,
-                                        pending_info_->version);
-      pending_.reset();
-      pending_info_.reset();
-      return {OfferOutcome::Withdrawn, std::move(message)};
+    const auto withdrawn = pending();
+    if (withdrawn) kept_.erase(kept_.begin() + static_cast<std::ptrdiff_t>(*newest_));
+    newest_.reset();
+    for (std::size_t k = 0; k < kept_.size(); ++k) {
+      if (same_set(kept_[k].info, u.version, u.crc32)) newest_ = k;
+    }
+    if (withdrawn) {
+      return {OfferOutcome::Withdrawn, fmt::format("SnnWeights version {} announced again: withdrew pending version {}",
+                                                   u.version, withdrawn->version)};
     }
     return {OfferOutcome::Duplicate, fmt::format("ignored SnnWeights version {}: already flying", u.version)};
-  }
-  if (same(pending_info_)) {
-    return {OfferOutcome::Duplicate, fmt::format("ignored SnnWeights version {}: already pending", u.version)};
   }
   std::shared_ptr<const snn::SnnModel<float>> model;
   try {
@@ -70,47 +88,59 @@ OfferResult SnnInference::offer(const SnnWeightsUpdate& u) {
                                                              : fmt::format("rejected {}: {}", prefix, what)};
   }
   WeightsInfo info{u.version, u.crc32, u.episodes_trained, "SnnWeights", u.note};
-  std::string message = fmt::format("accepted SnnWeights {}: pending until the next episode", describe(info));
-  if (pending_info_) message += fmt::format(" (replaces pending version {})", pending_info_->version);
-  pending_ = std::move(model);
-  pending_info_ = std::move(info);
+  std::string message = fmt::format("accepted SnnWeights {}: the newest, flown from the next episode", describe(info));
+  if (const auto before = pending()) message += fmt::format(" (replaces pending version {})", before->version);
+  keep({std::move(info), std::move(model)});
   return {OfferOutcome::Pending, std::move(message)};
 }
 
-void SnnInference::on_episode_request(std::uint32_t episode_id) {
-  if (!episode_ || *episode_ != episode_id) begin_episode(episode_id);
+void SnnInference::keep(Kept set) {
+  // A version published again with other contents (a learner resumed from an older checkpoint)
+  // replaces the earlier set of that number.
+  std::erase_if(kept_, [&](const Kept& k) { return k.info.version == set.info.version; });
+  while (kept_.size() >= config_.weights_kept) kept_.erase(kept_.begin());
+  kept_.push_back(std::move(set));
+  newest_ = kept_.size() - 1;
 }
 
-void SnnInference::begin_episode(std::uint32_t episode_id) {
+void SnnInference::begin_episode(std::uint32_t episode_id, std::uint32_t version) {
   if (hooks_.before_boundary) hooks_.before_boundary(episode_id);
-  episode_ = episode_id;
-  at_episode_start_ = true;
-  if (pending_) {
-    auto model = std::move(pending_);
-    WeightsInfo info = std::move(*pending_info_);
-    pending_.reset();
-    pending_info_.reset();
-    fly(std::move(model), std::move(info));
+  missing_.reset();
+  const Kept* want = nullptr;
+  if (version != 0) {
+    for (const Kept& k : kept_) {
+      if (k.info.version == version) want = &k;
+    }
+    if (want == nullptr && !(active_info_ && active_info_->source == "SnnWeights" && active_info_->version == version)) {
+      std::string have;
+      for (const Kept& k : kept_) have += fmt::format("{}{}", have.empty() ? "" : ", ", k.info.version);
+      missing_ = fmt::format("episode {} flies SnnWeights version {}, which this snn_inference does not have (it has {})",
+                             episode_id, version, have.empty() ? "none" : have);
+    }
+  } else if (newest_) {
+    want = &kept_[*newest_];
+  }
+  if (want != nullptr && !(active_info_ && same_set(*active_info_, want->info.version, want->info.crc32))) {
+    fly(*want);
     if (hooks_.swapped) hooks_.swapped(episode_id, *active_info_);
   } else if (policy_) {
     policy_->reset();
   }
 }
 
-void SnnInference::fly(std::shared_ptr<const snn::SnnModel<float>> model, WeightsInfo info) {
+void SnnInference::fly(const Kept& set) {
   if (policy_) {
-    policy_->set_model(std::move(model));
+    policy_->set_model(set.model);
     policy_->reset();
   } else {
-    policy_.emplace(std::move(model));  // starts reset
+    policy_.emplace(set.model);  // starts reset
   }
-  active_info_ = std::move(info);
+  active_info_ = set.info;
 }
 
 std::optional<SnnAnswer> SnnInference::step(const FeatureVector& f) {
-  if (!episode_ || f.episode_id != *episode_ || (f.step == 0 && !at_episode_start_)) begin_episode(f.episode_id);
-  at_episode_start_ = false;
-  if (!policy_) return std::nullopt;
+  if (episode_.begins(f.episode_id, f.step)) begin_episode(f.episode_id, f.episode.snn_weights_version);
+  if (!policy_ || missing_) return std::nullopt;
 
   // The camera's own rule for any other producer: a NaN, an infinity or a huge value let into the
   // LIF state would stay there, and every later command of the episode would be NaN.

@@ -75,10 +75,11 @@ fs::path write_weights(const TempDir& dir, std::uint64_t seed, const std::string
 }
 
 // A smooth, deterministic observation sequence; `phase` makes another one.
-FeatureVector features(std::uint32_t episode, std::uint32_t step, double phase = 0.0) {
+FeatureVector features(std::uint32_t episode, std::uint32_t step, double phase = 0.0, std::uint32_t version = 0) {
   FeatureVector f;
   f.episode_id = episode;
   f.step = step;
+  f.episode.snn_weights_version = version;
   const double t = static_cast<double>(step) / 10.0 + phase;
   f.o = {1.0F,
          static_cast<float>(0.6 * std::sin(t)),
@@ -263,10 +264,9 @@ TEST(SnnInference, TheHiddenStateIsResetAtANewEpisode) {
   fly(inf, 1, 50, 0, 1.7);
   // Another id: same commands as a fresh instance.
   EXPECT_TRUE(identical(fly(inf, 2, 40), reference(dir, 3, 2, 40)));
-  // An EpisodeRequest for a new id, then its Features.
+  // Another id that starts mid-way (a late joiner): a boundary too.
   fly(inf, 2, 20, 40);
-  inf.on_episode_request(3);
-  EXPECT_TRUE(identical(fly(inf, 3, 40), reference(dir, 3, 3, 40)));
+  EXPECT_TRUE(identical(fly(inf, 3, 40, 7), reference(dir, 3, 3, 40, 7)));
 }
 
 TEST(SnnInference, AStepZeroReRunOfTheSameIdResets) {
@@ -277,7 +277,7 @@ TEST(SnnInference, AStepZeroReRunOfTheSameIdResets) {
   EXPECT_TRUE(identical(fly(inf, 5, 40), first)) << "step 0 of the same id again must start afresh";
 }
 
-TEST(SnnInference, AnEpisodeRequestFollowedByItsStepZeroResetsOnce) {
+TEST(SnnInference, ANewIdOrAStepZeroIsOneBoundaryAndNothingElseIs) {
   TempDir dir;
   SnnInference inf(small_config());
   inf.load_file(write_weights(dir, 3));
@@ -285,13 +285,11 @@ TEST(SnnInference, AnEpisodeRequestFollowedByItsStepZeroResetsOnce) {
   inf.set_hooks({[&](std::uint32_t id) { boundaries.push_back(id); }, {}});
   fly(inf, 8, 30);
   ASSERT_EQ(boundaries, (std::vector<std::uint32_t>{8}));
-  inf.on_episode_request(9);
-  inf.on_episode_request(9);  // a repeated request of the running id is not a boundary
   fly(inf, 9, 30);
   EXPECT_EQ(boundaries, (std::vector<std::uint32_t>{8, 9}));
-  // A re-run of 9: the request is not a boundary (same id), its step 0 is, once.
-  inf.on_episode_request(9);
-  fly(inf, 9, 30);
+  fly(inf, 9, 30);  // a re-run of 9: its step 0 is a boundary
+  EXPECT_EQ(boundaries, (std::vector<std::uint32_t>{8, 9, 9}));
+  fly(inf, 9, 30, 30);  // the rest of it is not
   EXPECT_EQ(boundaries, (std::vector<std::uint32_t>{8, 9, 9}));
 }
 
@@ -347,7 +345,6 @@ TEST(SnnInference, BadPacketsAreRejectedWithAClearMessageAndTheOldWeightsKeepFly
   EXPECT_FALSE(inf.pending().has_value());
 
   // After a boundary the file weights still fly, exactly as a fresh instance flies them.
-  inf.on_episode_request(2);
   EXPECT_TRUE(identical(fly(inf, 2, 40), reference(dir, 3, 2, 40)));
   EXPECT_EQ(inf.active()->version, 0U);
 }
@@ -373,7 +370,7 @@ TEST(SnnInference, AGoodPacketIsPendingAndFliesOnlyFromTheNextEpisodeBoundary) {
   EXPECT_EQ(inf.step(features(1, 40))->telemetry.weights_version, 0U);
 
   // Episode 2 flies version 5 from its first step, as a fresh instance with those weights.
-  inf.on_episode_request(2);
+  inf.begin_episode(2);
   EXPECT_EQ(swaps, (std::vector<std::pair<std::uint32_t, std::uint32_t>>{{2, 5}}));
   EXPECT_FALSE(inf.pending().has_value());
   EXPECT_EQ(inf.active()->version, 5U);
@@ -391,7 +388,6 @@ TEST(SnnInference, WeightsOfferedWhileWaitingForAnyAreFlownFromTheNextBoundary) 
   EXPECT_FALSE(inf.step(features(1, 0)).has_value());
   EXPECT_EQ(inf.offer(packet(4, 1)).outcome, OfferOutcome::Pending);
   EXPECT_FALSE(inf.step(features(1, 1)).has_value()) << "not mid-episode";
-  inf.on_episode_request(2);
   const auto a = inf.step(features(2, 0));
   ASSERT_TRUE(a.has_value());
   EXPECT_EQ(a->telemetry.weights_version, 1U);
@@ -420,7 +416,7 @@ TEST(SnnInference, ADuplicateOfTheActiveOrPendingWeightsIsIgnored) {
   EXPECT_EQ(inf.offer(v3).outcome, OfferOutcome::Pending);
   const OfferResult again = inf.offer(v3);
   EXPECT_EQ(again.outcome, OfferOutcome::Duplicate);
-  EXPECT_THAT(again.message, HasSubstr("already pending"));
+  EXPECT_THAT(again.message, HasSubstr("already the newest"));
   inf.begin_episode(1);
   EXPECT_EQ(inf.active()->version, 3U);
   const OfferResult replay = inf.offer(v3);  // a latched replay after a rematch
@@ -452,6 +448,60 @@ TEST(SnnInference, TheActiveWeightsAnnouncedAgainWithdrawAPendingNewerSet) {
   EXPECT_FALSE(inf.pending().has_value());
   inf.begin_episode(2);
   EXPECT_EQ(inf.active()->version, 3U);
+}
+
+TEST(SnnInference, AnEpisodeThatNamesAVersionFliesItWhateverArrivedSince) {
+  // Two workers in flight: episode 1 planned with version 2, episode 2 with version 3, and
+  // version 3 arrived before episode 1's first Features.
+  TempDir dir;
+  SnnInference inf(small_config());
+  ASSERT_EQ(inf.offer(packet(4, 2)).outcome, OfferOutcome::Pending);
+  ASSERT_EQ(inf.offer(packet(5, 3)).outcome, OfferOutcome::Pending);
+  Commands ep1;
+  for (std::uint32_t k = 0; k < 30; ++k) {
+    const auto a = inf.step(features(1, k, 0.0, 2));
+    ASSERT_TRUE(a.has_value());
+    EXPECT_EQ(a->telemetry.weights_version, 2U);
+    ep1.push_back(a->command);
+  }
+  EXPECT_TRUE(identical(ep1, reference(dir, 4, 1, 30)));
+  const auto b = inf.step(features(2, 0, 0.0, 3));
+  ASSERT_TRUE(b.has_value());
+  EXPECT_EQ(b->telemetry.weights_version, 3U);
+  // Version 0: the newest received.
+  const auto c = inf.step(features(3, 0));
+  ASSERT_TRUE(c.has_value());
+  EXPECT_EQ(c->telemetry.weights_version, 3U);
+  // And back to version 2 for a re-run of episode 1: still kept.
+  const auto d = inf.step(features(1, 0, 0.0, 2));
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->telemetry.weights_version, 2U);
+  EXPECT_FALSE(inf.missing());
+}
+
+TEST(SnnInference, AnEpisodeNamingAVersionItDoesNotHaveIsNotAnsweredAndSaysWhy) {
+  SnnInferenceConfig cfg = small_config();
+  cfg.weights_kept = 2;
+  SnnInference inf(cfg);
+  for (std::uint32_t v = 1; v <= 3; ++v) ASSERT_EQ(inf.offer(packet(3 + v, v)).outcome, OfferOutcome::Pending);
+  EXPECT_FALSE(inf.step(features(1, 0, 0.0, 1)).has_value()) << "version 1 was dropped: only the last 2 are kept";
+  ASSERT_TRUE(inf.missing());
+  EXPECT_THAT(*inf.missing(), HasSubstr("episode 1 flies SnnWeights version 1, which this snn_inference does not have (it has 2, 3)"));
+  EXPECT_FALSE(inf.step(features(1, 1, 0.0, 1)).has_value()) << "the whole episode";
+  const auto a = inf.step(features(2, 0, 0.0, 2));
+  ASSERT_TRUE(a.has_value());
+  EXPECT_EQ(a->telemetry.weights_version, 2U);
+  EXPECT_FALSE(inf.missing());
+}
+
+TEST(SnnInference, AVersionPublishedAgainWithOtherContentsReplacesTheKeptOne) {
+  TempDir dir;
+  SnnInference inf(small_config());
+  ASSERT_EQ(inf.offer(packet(4, 2)).outcome, OfferOutcome::Pending);
+  ASSERT_EQ(inf.offer(packet(6, 2)).outcome, OfferOutcome::Pending) << "same number, another CRC";
+  Commands ep;
+  for (std::uint32_t k = 0; k < 30; ++k) ep.push_back(inf.step(features(1, k, 0.0, 2))->command);
+  EXPECT_TRUE(identical(ep, reference(dir, 6, 1, 30)));
 }
 
 }  // namespace

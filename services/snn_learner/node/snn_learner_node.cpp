@@ -1,6 +1,7 @@
 #include "snn_learner_node.hpp"
 
 #include "spikeservo/common/duration.hpp"
+#include "spikeservo/common/episode_ids.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/node_status_reporter.hpp"
@@ -57,10 +58,6 @@ class LearnerNode {
         .attach(command_reader_.data_condition())
         .attach(status_reader_.data_condition())
         .attach(shutdown_.guard());
-    // Ids unique to this process, so a restarted learner never reuses an id physics has seen.
-    id_base_ = 1 + static_cast<std::uint32_t>(
-                       (static_cast<std::uint64_t>(Clock::now().time_since_epoch().count()) ^ (static_cast<std::uint64_t>(getpid()) << 20)) %
-                       0x40000000ULL);
   }
 
   int run() {
@@ -79,7 +76,7 @@ class LearnerNode {
     while (!learner_.done() && !shutdown_.requested()) {
       const EpisodePlan& plan = learner_.plan();
       const std::uint32_t steps = plan.num_steps;
-      const std::uint32_t id = id_base_ + attempts_++;
+      const std::uint32_t id = ids_.next();
       const std::optional<EpisodeStatus> status = fly(plan, id);
       if (shutdown_.requested()) break;
       const Verdict v = learner_.finish_attempt(status, recorder_, id);
@@ -270,8 +267,7 @@ class LearnerNode {
   std::optional<EpisodeStatus> finished_;
   bool started_ = false;
   std::uint32_t current_id_ = 0;
-  std::uint32_t id_base_ = 1;
-  std::uint32_t attempts_ = 0;
+  EpisodeIds ids_;  // unique to this process: a restarted learner never reuses an id physics has seen
   bool tty_ = false;
   Clock::time_point last_shown_{};
 };

@@ -28,6 +28,14 @@ struct VelocityCommand {
   double yaw_rate_radps = 0.0;                    // about +z_W, counter-clockwise positive
 };
 
+// What a consumer of per-step samples needs to start an episode, carried in every State and
+// Features sample (from the EpisodeRequest): no other topic, no waiting.
+struct EpisodeContext {
+  std::uint64_t seed = 0;                  // the request's seed (the camera's noise stream)
+  std::uint32_t num_steps = 0;             // control steps requested
+  std::uint32_t snn_weights_version = 0;   // SnnWeights version the SNN flies; 0 = its newest
+};
+
 // Rigid-body truth of the vehicle.
 struct BodyState {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();      // centre of mass in W [m]
@@ -40,6 +48,7 @@ struct BodyState {
 struct VehicleState {
   std::uint32_t episode_id = 0;
   std::uint32_t step = 0;
+  EpisodeContext episode;
   double sim_time_s = 0.0;
   BodyState body;
   CommandSource active_source = CommandSource::None;
@@ -70,6 +79,7 @@ struct EpisodeRequest {
   // Per-step driver (entry k answers State(k)); empty = `source` throughout, else num_steps
   // entries. A source selection taking effect during the episode overrides it from then on.
   std::vector<CommandSource> source_schedule;
+  std::uint32_t snn_weights_version = 0;  // 0 = whichever version snn_inference has newest
 };
 
 enum class EpisodeEvent : std::uint8_t { Started = 1, Finished = 2 };
@@ -106,6 +116,7 @@ struct SourceSelect {
 struct FeatureVector {
   std::uint32_t episode_id = 0;
   std::uint32_t step = 0;
+  EpisodeContext episode;  // copied from the State it was rendered from
   std::array<float, 6> o{};  // q, dx, dy, s, gx, gy
   bool valid = true;
   bool visible = false;

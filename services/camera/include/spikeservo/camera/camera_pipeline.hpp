@@ -8,6 +8,7 @@
 #include "spikeservo/camera/feature_extractor.hpp"
 #include "spikeservo/camera/pinhole_camera.hpp"
 #include "spikeservo/camera/scene_renderer.hpp"
+#include "spikeservo/common/episode_tracker.hpp"
 #include "spikeservo/common/types.hpp"
 #include "spikeservo/common/world_config.hpp"
 
@@ -27,10 +28,11 @@ class CameraPipeline {
  public:
   CameraPipeline(const WorldConfig& world, const CameraConfig& config);
 
-  // Episode start: forget the event history and the hold state; seed noise from the episode seed.
-  void reset(std::uint32_t episode_id, std::uint64_t episode_seed);
-  // The observation for State(k). States of one episode must come in order; a new episode id
-  // without reset() resets with the episode id as seed.
+  // Starts over: forgets the event history and the hold state; seeds the noise from `episode_seed`.
+  void reset(std::uint64_t episode_seed);
+  // The observation for State(k). A State that begins an episode (EpisodeTracker: another id, or
+  // step 0) resets first, seeded from the State's own episode context; within an episode, States
+  // must come in order.
   const FeatureVector& process(const VehicleState& state);
 
   [[nodiscard]] const cv::Mat& frame() const { return renderer_.frame(); }
@@ -53,8 +55,7 @@ class CameraPipeline {
   std::optional<cv::Rect> track_roi_;
   FeatureVector features_;
   FrameTiming timing_;
-  std::uint32_t episode_id_ = 0;
-  bool started_ = false;
+  EpisodeTracker episode_;
   std::uint32_t events_last_ = 0;
 };
 

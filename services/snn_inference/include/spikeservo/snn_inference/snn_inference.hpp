@@ -2,16 +2,17 @@
 // The SNN flying from Features: one SnnPolicy step per Features sample, answering with a Command
 // (source SNN) and an SnnTelemetry sample. Weights come from a file at start and from SnnWeights
 // messages later; a message is checked the moment it arrives (a bad one is rejected whole and the
-// weights in use keep flying) and a good one waits as *pending* until the next episode boundary,
-// where it is swapped in and the LIF state is reset. Nothing here knows DDS.
+// weights in use keep flying), and a good one is kept (the last `weights_kept` sets) and becomes
+// the *newest*. Nothing here knows DDS.
 //
-// Episode boundaries (each applies the pending weights, if any, and resets the hidden state):
-//   - on_episode_request(id) with an id other than the current episode's;
-//   - step(f) with f.episode_id other than the current episode's;
-//   - step(f) with f.step == 0 (a re-run of the same id), unless the boundary just happened and
-//     no Features were stepped since (an EpisodeRequest followed by its own Features(step 0)
-//     resets once).
+// Episode boundaries are the Features samples that begin an episode (EpisodeTracker: another id,
+// or step 0 again). At a boundary the LIF state is reset and the episode flies
+//   - the version its Features name (EpisodeContext::snn_weights_version, from the request), so
+//     several workers in flight at once each fly the version their episode was planned with;
+//     a version not kept here is flown by nobody: no answers, and a clear reason (missing());
+//   - else (version 0) the newest set received, as a hot swap at the episode boundary.
 
+#include "spikeservo/common/episode_tracker.hpp"
 #include "spikeservo/common/types.hpp"
 #include "spikeservo/snn/snn_policy.hpp"
 #include "spikeservo/snn_inference/snn_inference_config.hpp"
@@ -22,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace spikeservo::snn_inference {
 
@@ -36,10 +38,10 @@ struct WeightsInfo {
 };
 
 enum class OfferOutcome : std::uint8_t {
-  Pending,    // valid: swapped in at the next episode boundary (replacing any earlier pending set)
-  Duplicate,  // same version and CRC as the active or pending set (a latched replay): ignored
-  Withdrawn,  // the active set announced again while another was pending: the newest message wins,
-              // so the pending set is dropped and the active one keeps flying
+  Pending,    // valid: the newest set, flown from the next episode boundary on (unless an episode names another)
+  Duplicate,  // same version and CRC as the newest set (a latched replay): ignored
+  Withdrawn,  // the flying set announced again while a newer one was pending: the newest message
+              // wins, so the pending set is dropped and the flying one is the newest again
   Rejected,   // failed a check; nothing changed
 };
 
@@ -56,11 +58,11 @@ struct SnnAnswer {
 class SnnInference {
  public:
   struct Hooks {
-    // At every boundary, before the pending weights are applied. The node drains its SnnWeights
+    // At every boundary, before the episode's weights are chosen. The node drains its SnnWeights
     // reader here (offer() may be called from inside), so weights that arrived just before the
-    // episode are the ones it flies.
+    // episode are there for it.
     std::function<void(std::uint32_t episode_id)> before_boundary;
-    // After pending weights were swapped in at a boundary.
+    // After a boundary changed the weights flown.
     std::function<void(std::uint32_t episode_id, const WeightsInfo& now_flying)> swapped;
   };
 
@@ -74,25 +76,27 @@ class SnnInference {
   void load_file(const std::filesystem::path& path);
 
   // Checks a weights message now (version, format, CRC-32, decode, model) and keeps a good one as
-  // pending. Never throws.
+  // the newest. Never throws.
   OfferResult offer(const SnnWeightsUpdate& update);
 
-  // An EpisodeRequest was seen: a boundary if `episode_id` is not the current episode.
-  void on_episode_request(std::uint32_t episode_id);
-  // A boundary now: applies the pending weights (if any) and resets the LIF state.
-  void begin_episode(std::uint32_t episode_id);
+  // A boundary now: resets the LIF state and picks the weights (`version` as in EpisodeContext).
+  void begin_episode(std::uint32_t episode_id, std::uint32_t version = 0);
 
-  // Answers one Features sample (a boundary first if the rules above say so), whether the marker
+  // Answers one Features sample (a boundary first if it begins an episode), whether the marker
   // is visible or not and even if f.valid is false (the observation is then as given: zeros).
   // An observation outside the camera's range is flown as the camera would have sent it (a
   // non-finite component as 0, the rest clamped: clamp_observation) and counted.
-  // nullopt when no weights have been loaded yet. Allocation-free except at a boundary.
+  // nullopt when there are no weights to fly (none yet, or not the version the episode names).
+  // Allocation-free except at a boundary.
   std::optional<SnnAnswer> step(const FeatureVector& f);
 
   [[nodiscard]] bool has_weights() const { return policy_.has_value(); }
   [[nodiscard]] const std::optional<WeightsInfo>& active() const { return active_info_; }
-  [[nodiscard]] const std::optional<WeightsInfo>& pending() const { return pending_info_; }
-  [[nodiscard]] std::optional<std::uint32_t> episode_id() const { return episode_; }
+  // The newest set received, while it is not the one flying.
+  [[nodiscard]] std::optional<WeightsInfo> pending() const;
+  // Why the current episode has no weights to fly (it names a version not kept here), if so.
+  [[nodiscard]] const std::optional<std::string>& missing() const { return missing_; }
+  [[nodiscard]] std::optional<std::uint32_t> episode_id() const { return episode_.current(); }
   [[nodiscard]] const SnnInferenceConfig& config() const { return config_; }
   // Features samples stepped with weights loaded whose observation held a NaN, an infinity or a
   // value outside the camera's range (since construction).
@@ -101,16 +105,22 @@ class SnnInference {
   [[nodiscard]] const snn::SnnPolicy<float>& policy() const { return *policy_; }
 
  private:
-  void fly(std::shared_ptr<const snn::SnnModel<float>> model, WeightsInfo info);
+  struct Kept {
+    WeightsInfo info;
+    std::shared_ptr<const snn::SnnModel<float>> model;
+  };
+  void fly(const Kept& set);
+  void keep(Kept set);
 
   SnnInferenceConfig config_;
   Hooks hooks_;
   std::optional<snn::SnnPolicy<float>> policy_;
   std::optional<WeightsInfo> active_info_;
-  std::shared_ptr<const snn::SnnModel<float>> pending_;
-  std::optional<WeightsInfo> pending_info_;
-  std::optional<std::uint32_t> episode_;
-  bool at_episode_start_ = false;  // a boundary happened and no Features were stepped since
+  std::vector<Kept> kept_;                  // accepted sets, oldest first, at most config.weights_kept
+  std::optional<std::size_t> newest_;        // index into kept_ of the newest message (none: only a file)
+  EpisodeTracker episode_;
+  bool flying_ = false;                      // the current episode has its weights
+  std::optional<std::string> missing_;
   std::uint64_t out_of_range_observations_ = 0;
 };
 

@@ -16,11 +16,15 @@ struct SnnInferenceConfig {
   // The model the service runs. A weights file or SnnWeights message whose model.* metadata or
   // tensor shapes differ is rejected; a file without metadata (e.g. from torch) is read with it.
   snn::SnnModelConfig model;
+  // Accepted SnnWeights sets kept for episodes that name their version (EpisodeRequest.
+  // snn_weights_version): with N workers, episodes in flight fly up to N different versions.
+  std::uint32_t weights_kept = 8;
 
   template <class V>
   void visit(V& v) {
     v("weights_file", weights_file);
     v("model", model);
+    v("weights_kept", weights_kept);
   }
   void validate(const config::Checker& at) const;
 };
