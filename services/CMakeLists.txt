@@ -1,9 +1,10 @@
 add_subdirectory(physics)
 add_subdirectory(expert)
-add_subdirectory(harness)
 add_subdirectory(camera)
 add_subdirectory(snn_core)
 add_subdirectory(snn_inference)
+# The in-process harness runs the physics, expert, camera and snn_inference cores together.
+add_subdirectory(harness)
 add_subdirectory(snn_learner)
 add_subdirectory(evaluator)
 # The CLI links the other services' cores and the evaluator's runner.

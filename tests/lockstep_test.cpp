@@ -203,6 +203,66 @@ TEST_F(LockstepTest, NonFiniteAndOutOfRangeCommandsAreRejectedNeverApplied) {
   EXPECT_THAT(services.log("physics"), HasSubstr("rejected command from external for step 9: out of range"));
 }
 
+// One command script through both drivers of the lockstep stepper: the physics node over DDS, with
+// the test as the EXTERNAL source, and the in-process harness with the script as its provider.
+// Stale, early, other-source and other-episode commands are ignored, an invalid one is rejected,
+// two steps get no answer (missed deadlines, the watchdog's time growing): the same States bit for
+// bit, the same counts. The 2 s deadline is the margin for the test's own answers on a loaded
+// machine (a step takes well under 10 ms here); only the two unanswered steps wait it out.
+TEST_F(LockstepTest, OneCommandScriptGivesTheSameEpisodeThroughTheNodeAndTheInProcessHarness) {
+  physics_.lockstep.command_deadline_s = 2.0;
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=2"}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 2));
+  ASSERT_TRUE(client.physics_matched(dds::topics::kCommand, false, 2));
+  ASSERT_TRUE(client.writers_matched());
+  constexpr std::uint32_t kId = 5150, kSteps = 40;
+  auto script = [](const VehicleState& s) {
+    const std::uint32_t k = s.step;
+    const VelocityCommand answer{s.episode_id, k, CommandSource::External, {0.2, 0.05 * std::sin(0.3 * k), 0.0}, 0.0};
+    std::vector<VelocityCommand> out;
+    if (k == 20 || k == 21) return out;  // no answer: the deadline passes
+    VelocityCommand extra = answer;
+    extra.v_W.x() = -0.3;
+    switch (k % 5) {
+      case 1: extra.step = k - 1; out.push_back(extra); break;                      // stale
+      case 2: extra.step = k + 1; out.push_back(extra); break;                      // early
+      case 3: extra.source = CommandSource::Snn; out.push_back(extra); break;       // another source
+      case 4: extra.episode_id = s.episode_id + 1; out.push_back(extra); break;     // another episode
+      default: break;
+    }
+    VelocityCommand a = answer;
+    if (k == 10) a.v_W.y() = std::numeric_limits<double>::quiet_NaN();  // rejected
+    out.push_back(a);
+    return out;
+  };
+  EpisodeRequest req = request(8, kSteps, kId);
+  req.source = CommandSource::External;
+  ASSERT_TRUE(client.request(req));
+  std::vector<VehicleState> states;
+  while (auto s = client.next_state()) {
+    if (s->episode_id != kId) continue;
+    states.push_back(*s);
+    if (s->terminal) break;
+    for (const auto& c : script(*s)) client.command(c);
+  }
+  const auto done = client.finished(kId);
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->missed_deadlines, 2U);
+  EXPECT_EQ(done->rejected_commands, 1U);
+
+  harness::InProcessHarness h(world_, physics_, expert_);
+  h.set_script(CommandSource::External, script);
+  const auto ref = h.run(req);
+  EXPECT_EQ(ref.status.missed_deadlines, 2U);
+  EXPECT_EQ(ref.status.rejected_commands, 1U);
+  EXPECT_EQ(ref.status.outcome, done->outcome);
+  ASSERT_EQ(states.size(), ref.states.size());
+  for (std::size_t i = 0; i < states.size(); ++i) expect_bit_identical(states[i], ref.states[i]);
+  EXPECT_TRUE(states[11].watchdog_active && states[21].watchdog_active && states[22].watchdog_active);
+}
+
 TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMissedDeadlines) {
   // Capped at 250 steps/s so that the kill, sent when the test sees step 30, lands mid-episode
   // however late the test sees that State; the cap does not change the results.

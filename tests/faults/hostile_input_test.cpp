@@ -92,7 +92,11 @@ class FaultSuiteStorm : public ::testing::Test {
     EXPECT_EQ(after.status->outcome, before.status->outcome);
     EXPECT_EQ(after.status->missed_deadlines, 0U);
     ASSERT_EQ(after.states.size(), before.states.size());
-    for (std::size_t i = 0; i < before.states.size(); ++i) testing::expect_bit_identical(after.states[i], before.states[i]);
+    for (std::size_t i = 0; i < before.states.size(); ++i) {
+      VehicleState b = before.states[i];
+      b.episode_id = after.states[i].episode_id;  // the same request, flown under another id
+      testing::expect_bit_identical(after.states[i], b);
+    }
     ASSERT_EQ(after.features.size(), before.features.size());
     for (std::size_t i = 0; i < before.features.size(); ++i) {
       const FeatureVector &a = after.features[i], &b = before.features[i];

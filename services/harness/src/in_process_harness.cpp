@@ -1,18 +1,96 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 
+#include "spikeservo/physics/lockstep_episode.hpp"
+
 #include <stdexcept>
+#include <vector>
 
 namespace spikeservo::harness {
 
+namespace {
+
+// The stepper's port in process: publishing State(k) computes every source's answer at once, in
+// the order the services would (expert, camera -> SNN, other providers); there is nothing to wait
+// for afterwards.
+class InProcessPort final : public physics::LockstepPort {
+ public:
+  InProcessPort(expert::PidExpert& expert, camera::CameraPipeline* camera, snn_inference::SnnInference* snn,
+                const std::map<CommandSource, CommandScript>& providers, EpisodeRecord& rec, bool record)
+      : expert_(expert), camera_(camera), snn_(snn), providers_(providers), rec_(rec), record_(record) {
+    answers_.reserve(2 + providers.size());
+  }
+
+  bool at_boundary(physics::PhysicsSim&) override { return true; }
+
+  void publish(const VehicleState& state) override {
+    answers_.clear();
+    next_ = 0;
+    answers_.push_back(expert_.command(state));
+    if (record_) {
+      rec_.states.push_back(state);
+      rec_.expert.push_back(answers_.back());
+    }
+    if (camera_ != nullptr) {
+      const FeatureVector& f = camera_->process(state);
+      if (record_) rec_.features.push_back(f);
+      if (snn_ != nullptr) {
+        auto a = snn_->step(f);
+        if (a) answers_.push_back(a->command);
+        if (record_) rec_.snn.push_back(std::move(a));
+      }
+    }
+    for (const auto& [source, provider] : providers_) {
+      for (const VelocityCommand& c : provider(state)) answers_.push_back(c);
+    }
+  }
+
+  std::optional<VelocityCommand> take_command() override {
+    if (next_ >= answers_.size()) return std::nullopt;
+    return answers_[next_++];
+  }
+  bool features_arrived(std::uint32_t, std::uint32_t) override { return true; }
+  bool wait_for_samples() override { return false; }
+  [[nodiscard]] bool stop_requested() const override { return false; }
+
+ private:
+  expert::PidExpert& expert_;
+  camera::CameraPipeline* camera_;
+  snn_inference::SnnInference* snn_;
+  const std::map<CommandSource, CommandScript>& providers_;
+  EpisodeRecord& rec_;
+  bool record_;
+  std::vector<VelocityCommand> answers_;
+  std::size_t next_ = 0;
+};
+
+}  // namespace
+
 InProcessHarness::InProcessHarness(const WorldConfig& world, const physics::PhysicsConfig& physics,
                                    const expert::ExpertConfig& expert)
-    : sim_(world, physics), expert_(expert, world.task.target_W) {}
+    : world_(world), sim_(world, physics), expert_(expert, world.task.target_W) {}
+
+void InProcessHarness::add_camera(const camera::CameraConfig& config) {
+  camera_.reset();
+  camera_config_ = config;  // the pipeline keeps a reference
+  camera_.emplace(world_, *camera_config_);
+}
+
+snn_inference::SnnInference& InProcessHarness::add_snn(const snn_inference::SnnInferenceConfig& config) {
+  if (!camera_) throw std::logic_error("InProcessHarness::add_snn: the SNN flies from Features; add the camera first");
+  snn_.emplace(config);
+  return *snn_;
+}
 
 void InProcessHarness::set_provider(CommandSource source, CommandProvider provider) {
+  set_script(source, [p = std::move(provider)](const VehicleState& s) { return std::vector<VelocityCommand>{p(s)}; });
+}
+
+void InProcessHarness::set_script(CommandSource source, CommandScript script) {
   if (source == CommandSource::Expert || source == CommandSource::None) {
     throw std::invalid_argument("the expert is built in; providers are for snn and external");
   }
-  providers_[source] = std::move(provider);
+  if (source == CommandSource::Snn && snn_) throw std::invalid_argument("the SNN source is the harness's own SNN");
+  providers_[source] = std::move(script);
 }
 
 EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<const SourceSelect> selections,
@@ -22,34 +100,13 @@ EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<con
   if (record) {
     rec.states.reserve(request.num_steps + 1);
     rec.expert.reserve(request.num_steps);
+    if (camera_) rec.features.reserve(request.num_steps);
+    if (snn_) rec.snn.reserve(request.num_steps);
   }
-  expert_.reset();
   sim_.start(request);
   for (const auto& s : selections) sim_.submit_source_select(s);
-  while (sim_.running()) {
-    const VehicleState& state = sim_.begin_step();
-    const VelocityCommand expert_cmd = expert_.command(state);
-    if (record) {
-      rec.states.push_back(state);
-      rec.expert.push_back(expert_cmd);
-    }
-    const CommandSource active = state.active_source;
-    VelocityCommand cmd;
-    if (active == CommandSource::Expert) {
-      cmd = expert_cmd;
-    } else if (auto it = providers_.find(active); it != providers_.end()) {
-      cmd = it->second(state);
-    } else {
-      sim_.apply_watchdog(physics::WatchdogCause::DeadlineMissed);  // nobody would answer over DDS either
-      continue;
-    }
-    if (sim_.check(cmd) == physics::CommandVerdict::Accept) {
-      sim_.apply(cmd);
-    } else {
-      sim_.note_rejected_command();
-      sim_.apply_watchdog(physics::WatchdogCause::CommandRejected);
-    }
-  }
+  InProcessPort port(expert_, camera_ ? &*camera_ : nullptr, snn_ ? &*snn_ : nullptr, providers_, rec, record);
+  physics::LockstepEpisode(sim_, /*await_features=*/false, 0.0).run(port);
   if (record) rec.states.push_back(sim_.state());
   rec.status = sim_.finish_status();
   return rec;

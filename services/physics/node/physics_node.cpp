@@ -6,6 +6,7 @@
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
 #include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/physics/lockstep_episode.hpp"
 #include "spikeservo/physics/physics_sim.hpp"
 
 #include <spdlog/spdlog.h>
@@ -27,7 +28,9 @@ namespace wire = spikeservo::msg;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-class PhysicsNode {
+// The node drives lockstep episodes through the one LockstepEpisode stepper, as their port: its
+// readers are where the samples come from, its deadline is how long a step waits.
+class PhysicsNode final : private LockstepPort {
  public:
   PhysicsNode(dds::NodeRuntime& rt, const WorldConfig& world, const PhysicsConfig& cfg)
       : shutdown_(*rt.shutdown),
@@ -128,6 +131,7 @@ class PhysicsNode {
 
   void run_episode(const EpisodeRequest& req) {
     const auto t0 = Clock::now();
+    episode_start_ = t0;
     sim_.start(req);
     ++episodes_;
     reporter_.set_state(dds::NodeState::Running);
@@ -139,8 +143,6 @@ class PhysicsNode {
     publish_status(started);
     spdlog::info("episode {} started: {} steps from [{:.3f}, {:.3f}, {:.3f}] m, source {}", req.episode_id,
                  req.num_steps, req.pose.p_W.x(), req.pose.p_W.y(), req.pose.p_W.z(), to_string(sim_.active_source()));
-    rejected_logged_ = 0;
-    late_features_ = 0;
     physics_time_s_ = 0.0;
     if (cfg_.mode == PhysicsMode::Lockstep) {
       lockstep_loop();
@@ -188,48 +190,65 @@ class PhysicsNode {
   // Integrates one control period, timing it for EpisodeStatus.physics_time_s.
   template <class F>
   void integrate(F&& f) {
-    const auto t = Clock::now();
+    before_integrate();
     f();
-    physics_time_s_ += std::chrono::duration<double>(Clock::now() - t).count();
+    after_integrate();
   }
 
-  // Lockstep with await_features: has the camera answered the current step? Stale samples are
-  // dropped. With no camera matched there is nothing to wait for.
-  bool features_arrived() {
+  // --- LockstepPort ---------------------------------------------------------------------------
+  bool at_boundary(PhysicsSim&) override {
+    if (!boundary_checks()) return false;
+    if (const double max_rate = cfg_.lockstep.max_steps_per_s; max_rate > 0.0) {
+      pace_ws_.wait_until(episode_start_ + std::chrono::duration_cast<Clock::duration>(
+                                               std::chrono::duration<double>(sim_.step() / max_rate)));
+    }
+    return true;
+  }
+  void publish(const VehicleState& state) override {
+    msgs::to_msg(state, state_msg_);
+    state_writer_.write(state_msg_);
+    step_deadline_ = Clock::now() + command_deadline_;
+  }
+  std::optional<VelocityCommand> take_command() override {
+    wire::Command m;
+    while (command_reader_.take(m)) {
+      if (auto cmd = msgs::from_msg(m)) return cmd;
+      ++ignored_;  // an unknown source value
+    }
+    return std::nullopt;
+  }
+  // With await_features: stale samples are dropped; with no camera matched there is nothing to wait for.
+  bool features_arrived(std::uint32_t episode_id, std::uint32_t step) override {
     if (!features_reader_ || features_reader_->matched_count() == 0) return true;
     bool arrived = false;
     while (features_reader_->take(features_msg_)) {
-      arrived |= features_msg_.episode_id() == sim_.request().episode_id && features_msg_.step() == sim_.step();
+      arrived |= features_msg_.episode_id() == episode_id && features_msg_.step() == step;
     }
     return arrived;
   }
+  bool wait_for_samples() override { return step_ws_.wait_until(step_deadline_) || Clock::now() < step_deadline_; }
+  [[nodiscard]] bool stop_requested() const override { return shutdown_.requested(); }
+  void before_integrate() override { integrate_start_ = Clock::now(); }
+  void after_integrate() override {
+    physics_time_s_ += std::chrono::duration<double>(Clock::now() - integrate_start_).count();
+  }
+  // ---------------------------------------------------------------------------------------------
 
   enum class Answer { Accepted, Rejected, None };
 
-  // Consumes available commands; acts on the first that answers the current step.
-  Answer take_commands(bool any_step, VelocityCommand& out) {
-    wire::Command m;
+  // Real time: the newest valid command for any step already published.
+  Answer take_newest_command(VelocityCommand& out) {
     Answer answer = Answer::None;
-    while (command_reader_.take(m)) {
-      const auto cmd = msgs::from_msg(m);
-      if (!cmd) {
-        ++ignored_;
-        continue;
-      }
+    while (auto cmd = take_command()) {
       std::string why;
-      const CommandVerdict verdict = sim_.check(*cmd, &why, any_step);
-      spdlog::debug("step {}: command from {} for episode {} step {}: {}", sim_.step(), to_string(cmd->source),
-                   cmd->episode_id, cmd->step, to_string(verdict));
-      switch (verdict) {
+      switch (sim_.check(*cmd, &why, /*any_step=*/true)) {
         case CommandVerdict::Accept:
           out = *cmd;
           answer = Answer::Accepted;
-          if (!any_step) return answer;  // lockstep: later samples belong to later steps
           break;
         case CommandVerdict::Invalid:
-          log_rejection(*cmd, why);
+          spdlog::warn("rejected command from {} for step {}: {}", to_string(cmd->source), cmd->step, why);
           sim_.note_rejected_command();
-          if (!any_step) return Answer::Rejected;
           break;
         default:
           ++ignored_;
@@ -238,76 +257,20 @@ class PhysicsNode {
     return answer;
   }
 
-  // While waiting for Features after the active source answered: everything else on the
-  // Command topic is for this step from another source (or stale), never for a later step.
+  // While idle: nothing can answer an episode that does not run.
   void discard_commands() {
     wire::Command m;
     while (command_reader_.take(m)) ++ignored_;
   }
-
   void discard_features() {
     if (!features_reader_) return;
     while (features_reader_->take(features_msg_)) {
     }
   }
 
-  void log_rejection(const VelocityCommand& c, const std::string& why) {
-    if (++rejected_logged_ <= 10 || rejected_logged_ % 1000 == 0) {
-      spdlog::warn("rejected command from {} for step {}: {}{}", to_string(c.source), c.step, why,
-                   rejected_logged_ == 10 ? " (further rejections are logged every 1000th)" : "");
-    }
-  }
-
   void lockstep_loop() {
-    const auto deadline_dt = std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(cfg_.lockstep.command_deadline_s));
-    double since_command_s = 0.0;
-    const auto start = Clock::now();
-    const double max_rate = cfg_.lockstep.max_steps_per_s;
-    while (sim_.running()) {
-      if (!boundary_checks()) return;
-      if (max_rate > 0.0) {
-        pace_ws_.wait_until(start + std::chrono::duration_cast<Clock::duration>(
-                                        std::chrono::duration<double>(sim_.step() / max_rate)));
-      }
-      publish_step();
-      const auto deadline = Clock::now() + deadline_dt;
-      VelocityCommand cmd;
-      Answer answer = Answer::None;
-      bool features = false;
-      for (;;) {
-        if (answer == Answer::None) {
-          answer = take_commands(false, cmd);
-        } else {
-          discard_commands();  // the other sources' answers: unread, they would keep waking the wait
-        }
-        features = features || features_arrived();
-        if ((answer != Answer::None && features) || shutdown_.requested()) break;
-        if (!step_ws_.wait_until(deadline) && Clock::now() >= deadline) break;
-      }
-      if (!features && ++late_features_ <= 10) {
-        spdlog::warn("no Features for step {} within {:.3f} s; stepping without the camera{}", sim_.step(),
-                     cfg_.lockstep.command_deadline_s, late_features_ == 10 ? " (not logged again this episode)" : "");
-      }
-      if (shutdown_.requested() && answer == Answer::None) {
-        sim_.abort("shutdown requested");
-        return;
-      }
-      if (answer == Answer::Accepted) {
-        since_command_s = 0.0;
-        integrate([&] { sim_.apply(cmd); });
-        continue;
-      }
-      since_command_s += cfg_.control_period_s;
-      if (answer == Answer::None) {
-        spdlog::warn("no command from {} for step {} within {:.3f} s: watchdog (zero velocity)",
-                     to_string(sim_.active_source()), sim_.step(), cfg_.lockstep.command_deadline_s);
-      }
-      integrate([&] {
-        sim_.apply_watchdog(
-            answer == Answer::Rejected ? WatchdogCause::CommandRejected : WatchdogCause::DeadlineMissed, since_command_s);
-      });
-    }
+    LockstepEpisode episode(sim_, features_reader_.has_value(), cfg_.lockstep.command_deadline_s);
+    ignored_ += episode.run(*this).ignored_commands;
   }
 
   void realtime_loop() {
@@ -322,7 +285,7 @@ class PhysicsNode {
       while (Clock::now() < next_tick && !shutdown_.requested()) {
         step_ws_.wait_until(next_tick);
         VelocityCommand cmd;
-        if (take_commands(true, cmd) == Answer::Accepted) {
+        if (take_newest_command(cmd) == Answer::Accepted) {
           held = cmd;
           last_command = Clock::now();
         }
@@ -357,13 +320,16 @@ class PhysicsNode {
   std::optional<dds::Reader<wire::FeaturesPubSubType>> features_reader_;  // lockstep.await_features only
   wire::State state_msg_;  // reused: no allocation per step
   wire::Features features_msg_;
-  std::uint32_t late_features_ = 0;
+  const Clock::duration command_deadline_ = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(cfg_.lockstep.command_deadline_s));
+  Clock::time_point episode_start_{};
+  Clock::time_point step_deadline_{};
+  Clock::time_point integrate_start_{};
   double physics_time_s_ = 0.0;
   std::optional<EpisodeRequest> pending_request_;
   std::uint64_t episodes_ = 0;
   std::uint64_t total_steps_ = 0;
   std::uint64_t ignored_ = 0;
-  std::uint64_t rejected_logged_ = 0;
 };
 
 }  // namespace

@@ -1,47 +1,72 @@
 #pragma once
-// The same cores the services run, wired in one process without DDS: physics, then every command
-// source, in lockstep order. It is the fast path for tests and tools, and the reference that a
-// multi-process run must match bit for bit (tests/lockstep_test.cpp).
+// The same cores the services run, wired in one process without DDS: physics through the one
+// lockstep stepper (LockstepEpisode), the expert, and, when added, the camera pipeline and the
+// SNN (snn_inference's core) in the loop. It is the fast path for tests, tools, training and
+// evaluation, and the reference a multi-process run must match bit for bit
+// (tests/lockstep_test.cpp, the training and evaluation tests).
 //
 // Mirrors the services exactly: every source answers every non-terminal State (the expert keeps
-// its integrator running while another source flies), and physics applies the active one's.
+// its integrator running while another source flies, the SNN its membrane state), the camera
+// turns every non-terminal State into Features and the SNN answers those, and physics applies
+// the active source's command by the same rules as the node. In process nobody answers late: a
+// step without an answer from the active source is a missed deadline at once.
 
+#include "spikeservo/camera/camera_pipeline.hpp"
 #include "spikeservo/common/types.hpp"
 #include "spikeservo/common/world_config.hpp"
 #include "spikeservo/expert/pid_expert.hpp"
 #include "spikeservo/physics/physics_sim.hpp"
+#include "spikeservo/snn_inference/snn_inference.hpp"
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <span>
 #include <vector>
 
 namespace spikeservo::harness {
 
-// Answers a State for a source other than the built-in expert (e.g. a test's external controller).
+// Answers a State for a source other than the built-in expert and SNN (e.g. a test's external
+// controller). It may answer with any command, as a DDS source could: physics judges it.
 using CommandProvider = std::function<VelocityCommand(const VehicleState&)>;
+// The same, sending any number of commands (none: no answer) in order, as a DDS writer could.
+using CommandScript = std::function<std::vector<VelocityCommand>(const VehicleState&)>;
 
 struct EpisodeRecord {
   EpisodeStatus status;
   std::vector<VehicleState> states;        // State(0..n-1) as published, then the terminal State
   std::vector<VelocityCommand> expert;     // the expert's answer to each non-terminal State
+  std::vector<FeatureVector> features;     // with the camera: Features of each non-terminal State
+  std::vector<std::optional<snn_inference::SnnAnswer>> snn;  // with the SNN: its answer to each Features
 };
 
 class InProcessHarness {
  public:
   InProcessHarness(const WorldConfig& world, const physics::PhysicsConfig& physics, const expert::ExpertConfig& expert);
 
+  // The camera in the loop, as the camera service: every non-terminal State becomes Features.
+  void add_camera(const camera::CameraConfig& config);
+  // The SNN as the SNN source, answering every Features sample as snn_inference does (needs the
+  // camera). Weights: load_file() or offer() on the returned core.
+  snn_inference::SnnInference& add_snn(const snn_inference::SnnInferenceConfig& config);
   void set_provider(CommandSource source, CommandProvider provider);
+  void set_script(CommandSource source, CommandScript script);
+
   // Runs one episode. `selections` are submitted before State(0): a next-step selection applies
   // at once, a scheduled one at its step. With record = false only the status is kept.
   EpisodeRecord run(const EpisodeRequest& request, std::span<const SourceSelect> selections = {}, bool record = true);
 
   [[nodiscard]] physics::PhysicsSim& sim() { return sim_; }
+  [[nodiscard]] snn_inference::SnnInference* snn() { return snn_ ? &*snn_ : nullptr; }
 
  private:
+  const WorldConfig& world_;
   physics::PhysicsSim sim_;
   expert::PidExpert expert_;
-  std::map<CommandSource, CommandProvider> providers_;
+  std::optional<camera::CameraConfig> camera_config_;
+  std::optional<camera::CameraPipeline> camera_;
+  std::optional<snn_inference::SnnInference> snn_;
+  std::map<CommandSource, CommandScript> providers_;
 };
 
 // ||final position - target|| [m].

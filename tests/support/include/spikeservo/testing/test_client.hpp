@@ -167,11 +167,20 @@ class TestClient {
 inline bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 
-// Every field physics computes, compared bit for bit.
+// Every field of State, compared bit for bit.
 inline void expect_bit_identical(const VehicleState& dds, const VehicleState& ref) {
   const std::uint32_t k = dds.step;
+  ASSERT_EQ(dds.episode_id, ref.episode_id);
   ASSERT_EQ(dds.step, ref.step);
+  ASSERT_EQ(dds.episode.seed, ref.episode.seed) << "step " << k;
+  ASSERT_EQ(dds.episode.num_steps, ref.episode.num_steps) << "step " << k;
+  ASSERT_EQ(dds.episode.snn_weights_version, ref.episode.snn_weights_version) << "step " << k;
   ASSERT_EQ(dds.terminal, ref.terminal) << "step " << k;
+  ASSERT_EQ(dds.crashed, ref.crashed) << "step " << k;
+  ASSERT_EQ(dds.out_of_bounds, ref.out_of_bounds) << "step " << k;
+  ASSERT_EQ(dds.missed_deadlines, ref.missed_deadlines) << "step " << k;
+  ASSERT_EQ(dds.rejected_commands, ref.rejected_commands) << "step " << k;
+  ASSERT_TRUE(same_bits(dds.applied_yaw_rate_radps, ref.applied_yaw_rate_radps)) << "step " << k;
   for (int i = 0; i < 3; ++i) {
     ASSERT_TRUE(same_bits(dds.body.p_W[i], ref.body.p_W[i])) << "p_W step " << k;
     ASSERT_TRUE(same_bits(dds.body.v_W[i], ref.body.v_W[i])) << "v_W step " << k;
