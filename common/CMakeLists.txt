@@ -3,7 +3,7 @@
 
 spikeservo_library(spikeservo_common
   SOURCES src/types.cpp src/config.cpp src/world_config.cpp src/initial_pose.cpp src/paths.cpp
-          src/logging.cpp src/service_options.cpp src/process_tuning.cpp src/episode_ids.cpp
+          src/logging.cpp src/service_options.cpp src/process_tuning.cpp src/episode_ids.cpp src/worker_namespace.cpp
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp spdlog::spdlog CLI11::CLI11)
 target_compile_definitions(spikeservo_common PRIVATE SPIKESERVO_SOURCE_DIR="${SPIKESERVO_SOURCE_DIR}")
 

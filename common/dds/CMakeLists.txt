@@ -1,6 +1,6 @@
 spikeservo_library(spikeservo_dds
   SOURCES src/participant.cpp src/endpoints.cpp src/wait_set.cpp src/shutdown_signal.cpp
-          src/node_status_reporter.cpp src/node_runtime.cpp src/security.cpp
+          src/node_status_reporter.cpp src/node_runtime.cpp src/security.cpp src/topics.cpp
   PUBLIC_DEPS spikeservo_common spikeservo_msgs fastrtps fastcdr Threads::Threads)
 
 spikeservo_unit_test(dds_test

@@ -1,5 +1,7 @@
 #include "spikeservo/common/service_options.hpp"
 
+#include "spikeservo/common/worker_namespace.hpp"
+
 #include <spdlog/spdlog.h>
 
 #include <charconv>
@@ -19,6 +21,7 @@ void add_service_options(CLI::App& app, ServiceOptions& o, const std::string& no
   app.add_option("--world-set", o.world_overrides, "override a world key, e.g. --world-set task.target_W=[2,0,1]");
   app.add_option("--domain", o.domain_id, "DDS domain id (default: SPIKESERVO_DOMAIN, ROS_DOMAIN_ID, 0)");
   app.add_option("--dds-profile", o.dds_profile, "participant profile in the DDS XML (default: spikeservo_local)");
+  app.add_option("--namespace", o.ns, "worker namespace: rt/<ns>/spikeservo/... (default: SPIKESERVO_NAMESPACE, none)");
   app.add_option("--log-level", o.log_level, "trace|debug|info|warn|error")->capture_default_str();
   app.add_flag("--print-config", o.print_config, "print the effective config and exit");
 }
@@ -47,6 +50,19 @@ std::string resolve_dds_profile(const std::string& flag) {
   if (!flag.empty()) return flag;
   const char* env = std::getenv("SPIKESERVO_DDS_PROFILE");
   return (env != nullptr && *env != '\0') ? std::string(env) : std::string("spikeservo_local");
+}
+
+std::string resolve_namespace(const std::optional<std::string>& flag) {
+  std::string from = "--namespace";
+  std::string ns;
+  if (flag) {
+    ns = *flag;
+  } else if (const char* env = std::getenv("SPIKESERVO_NAMESPACE"); env != nullptr) {
+    from = "SPIKESERVO_NAMESPACE";
+    ns = env;
+  }
+  if (const auto why = namespace_problem(ns)) throw std::invalid_argument(from + ": " + *why);
+  return ns;
 }
 
 int run_main(const std::function<int()>& body) {

@@ -35,8 +35,8 @@ struct Rig {
   explicit Rig(const std::string& profile, std::vector<std::string> which = {"physics", "expert"})
       : services(services_with_profile(profile, std::move(which))),
         participant(options(services.domain(), profile)),
-        requests(participant, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
-        status(participant, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents) {
+        requests(participant, dds::topics::kEpisodeRequest),
+        status(participant, dds::topics::kEpisodeStatus, {}, dds::qos::kEvents) {
     if (!services.ok()) throw std::runtime_error("services did not start: " + services.up_result().err);
     requests.wait_for_matched(1, 10s);
     status.wait_for_matched(1, 10s);
@@ -103,9 +103,9 @@ void BM_MultiProcessLockstepCameraInLoop(benchmark::State& state) {
   Rig rig("spikeservo_local", {"physics", "camera"});
   const expert::ExpertConfig expert_cfg;
   expert::PidExpert expert(expert_cfg, rig.world.task.target_W);
-  dds::Reader<wire::StatePubSubType> states(rig.participant, std::string(dds::topics::kState), dds::qos::kStream);
-  dds::Reader<wire::FeaturesPubSubType> features(rig.participant, std::string(dds::topics::kFeatures), dds::qos::kStream);
-  dds::Writer<wire::CommandPubSubType> commands(rig.participant, std::string(dds::topics::kCommand), dds::qos::kStream);
+  dds::Reader<wire::StatePubSubType> states(rig.participant, dds::topics::kState, {}, dds::qos::kStream);
+  dds::Reader<wire::FeaturesPubSubType> features(rig.participant, dds::topics::kFeatures, {}, dds::qos::kStream);
+  dds::Writer<wire::CommandPubSubType> commands(rig.participant, dds::topics::kCommand);
   states.wait_for_matched(1, 10s);
   features.wait_for_matched(1, 10s);
   commands.wait_for_matched(1, 10s);

@@ -199,7 +199,7 @@ void flood_an_expert_episode(int copies) {
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   TestClient client(services.domain());
   dds::Participant hostile_participant(testing::participant_options(services.domain(), "spikeservo/hostile"));
-  dds::Writer<wire::CommandPubSubType> hostile(hostile_participant, std::string(dds::topics::kCommand), dds::qos::kStream);
+  dds::Writer<wire::CommandPubSubType> hostile(hostile_participant, dds::topics::kCommand);
   ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 2));
   ASSERT_TRUE(client.physics_matched(dds::topics::kCommand, false, 3)) << "expert, the test, the hostile writer";
   ASSERT_TRUE(client.writers_matched());

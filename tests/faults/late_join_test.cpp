@@ -42,7 +42,7 @@ TEST(FaultSuite, SnnInferenceStartedAfterTheWeightsWerePublishedFliesThemFromThe
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   // Published while no snn_inference exists, as a learner would (latched, the writer stays).
   dds::Participant publisher(testing::participant_options(services.domain(), "spikeservo/publisher"));
-  dds::Writer<wire::SnnWeightsPubSubType> writer(publisher, std::string(dds::topics::kSnnWeights), dds::qos::kLatched);
+  dds::Writer<wire::SnnWeightsPubSubType> writer(publisher, dds::topics::kSnnWeights);
   ASSERT_TRUE(writer.write(msgs::to_msg(snn::make_weights_packet(testing::read_bytes(weights), 42, 7, "before"))));
 
   const auto up = testing::start_services(services, {"physics", "camera", "expert", "snn_inference"}, args);

@@ -69,6 +69,15 @@ bool WriterBase::write_raw(void* sample) {
   return false;
 }
 
+std::string_view checked_reader_role(const TopicSpec& topic, std::string_view role) {
+  if (role.empty()) return topic.reader_roles.front();
+  if (!topic.allows_reader_role(role)) {
+    throw std::logic_error("topic " + std::string(topic.name) + " has no reader role '" + std::string(role) +
+                           "' (spikeservo/dds/topics.hpp)");
+  }
+  return role;
+}
+
 ReaderBase::ReaderBase(Participant& participant, const std::string& topic, fdds::TypeSupport type,
                        std::string_view qos_role)
     : participant_(participant), topic_(topic) {

@@ -3,6 +3,7 @@
 #include "spikeservo/common/logging.hpp"
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/common/process_tuning.hpp"
+#include "spikeservo/common/worker_namespace.hpp"
 #include "spikeservo/dds/security.hpp"
 
 #include <signal.h>
@@ -21,18 +22,21 @@ NodeRuntime make_node_runtime(const ServiceOptions& options) {
   init_logging(options.node, options.log_level);
   keep_heap_resident();
   NodeRuntime rt;
+  rt.ns = resolve_namespace(options.ns);
+  rt.node = qualified_node_name(rt.ns, options.node);
   rt.shutdown = std::make_unique<ShutdownSignal>();
   rt.participant.domain_id = resolve_domain_id(options.domain_id);
   rt.participant.profile = resolve_dds_profile(options.dds_profile);
   rt.participant.profiles_file = dds_profiles_file();
-  rt.participant.name = "spikeservo/" + options.node;
+  rt.participant.name = "spikeservo/" + rt.node;
   rt.participant.identity = node_security_identity(options.node);
   // A service restarted after a SIGKILL must not take over its predecessor's ports (its peers
   // could stay deaf to it). The short-lived CLI keeps Fast DDS's choice: with fresh ports for it
   // too, a `spikeservo status` right after the expert was SIGKILLed once found no physics within
   // 45 s (physics still pushing to the dead expert's ports, which nobody took over).
   rt.participant.fresh_shm_ports = options.node != "cli";
-  spdlog::info("starting on DDS domain {} (profile {})", rt.participant.domain_id, rt.participant.profile);
+  spdlog::info("starting on DDS domain {} (profile {}{})", rt.participant.domain_id, rt.participant.profile,
+               rt.ns.empty() ? std::string() : ", namespace " + rt.ns);
   if (const char* env = std::getenv("SPIKESERVO_EXIT_WITH_PID"); env != nullptr && *env != '\0') {
     const pid_t watched = static_cast<pid_t>(std::atol(env));
     if (watched <= 0) throw std::invalid_argument(std::string("SPIKESERVO_EXIT_WITH_PID='") + env + "' is not a pid");

@@ -5,13 +5,17 @@
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
+
 #include <array>
+#include <stdexcept>
+#include <thread>
 
 namespace spikeservo::dds {
 
 struct NodeStatusReporter::Impl {
   Impl(Participant& p, std::string node_name)
-      : writer(p, std::string(topics::kNodeStatus), qos::kLatched), started(std::chrono::steady_clock::now()) {
+      : writer(p, topics::kNodeStatus), started(std::chrono::steady_clock::now()) {
     msg.node(std::move(node_name));
     msg.pid(static_cast<std::uint32_t>(getpid()));
     std::array<char, 64> host{};
@@ -74,6 +78,35 @@ void NodeStatusReporter::publish_now() {
   impl_->writer.write(m);
   impl_->last_publish = now;
   impl_->dirty = false;
+}
+
+void NodeStatusReporter::refuse_duplicate(std::chrono::milliseconds settle, std::chrono::milliseconds limit) {
+  publish_now();
+  auto& me = impl_->msg;
+  Reader<spikeservo::msg::NodeStatusPubSubType> peers(impl_->writer.participant(), topics::kNodeStatus);
+  wait_for_settled_matches({&peers}, settle, limit, [] { return true; });
+  // The latched samples of the writers just matched follow the match within a heartbeat.
+  const auto until = std::chrono::steady_clock::now() + settle;
+  spikeservo::msg::NodeStatus m;
+  while (std::chrono::steady_clock::now() < until) {
+    while (peers.take(m)) {
+      const bool same_name = m.node() == me.node();
+      const bool itself = m.pid() == me.pid() && m.host() == me.host();
+      if (!same_name || itself || m.state() == static_cast<std::uint8_t>(NodeState::Stopping)) continue;
+      const double mine = std::chrono::duration<double>(std::chrono::steady_clock::now() - impl_->started).count();
+      // Its uptime is from its last sample, up to one period old: where that leaves the order
+      // open, host and pid decide.
+      const double theirs = m.uptime_s(), period_s = std::chrono::duration<double>(kPeriod).count();
+      const bool it_is_older = theirs > mine || (theirs + period_s >= mine && std::pair(m.host().to_string(), m.pid()) <
+                                                                               std::pair(me.host().to_string(), me.pid()));
+      if (!it_is_older) continue;
+      throw std::runtime_error(fmt::format(
+          "another {} already runs on DDS domain {} (pid {} on host {}, up {:.1f} s): two of one kind in one "
+          "namespace would both answer the same topics; stop it, or start this one with another --namespace",
+          me.node().to_string(), impl_->writer.participant().domain_id(), m.pid(), m.host().to_string(), m.uptime_s()));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
 }
 
 }  // namespace spikeservo::dds

@@ -216,7 +216,7 @@ TEST_F(FloodTest, ACommandWrittenWhileALockstepReaderIsFullArrivesOnceItIsDraine
 
 TEST_F(EndpointsTest, LatchedValueReachesALateJoiner) {
   Participant a(options("a"));
-  Writer<wire::SourceSelectPubSubType> writer(a, std::string(topics::kSourceSelect), qos::kLatched);
+  Writer<wire::SourceSelectPubSubType> writer(a, topics::kSourceSelect);
   wire::SourceSelect first, second;
   first.source(1);
   second.source(3);
@@ -224,7 +224,7 @@ TEST_F(EndpointsTest, LatchedValueReachesALateJoiner) {
   writer.write(second);
 
   Participant b(options("late"));
-  Reader<wire::SourceSelectPubSubType> reader(b, std::string(topics::kSourceSelect), qos::kLatched);
+  Reader<wire::SourceSelectPubSubType> reader(b, topics::kSourceSelect, {}, qos::kLatched);
   WaitSet ws;
   ws.attach(reader.data_condition());
   wire::SourceSelect got;
@@ -287,7 +287,7 @@ TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {
   NodeStatusReporter reporter(a, "node_a");
   reporter.track(writer);
   Reader<wire::CommandPubSubType> peer(b, "rt/test/command", qos::kStream);
-  Reader<wire::NodeStatusPubSubType> status(b, std::string(topics::kNodeStatus), qos::kLatched);
+  Reader<wire::NodeStatusPubSubType> status(b, topics::kNodeStatus, {}, qos::kLatched);
   ASSERT_TRUE(writer.wait_for_matched(1, 5s));
   ASSERT_TRUE(status.wait_for_matched(1, 5s));
   reporter.set_state(NodeState::Idle);

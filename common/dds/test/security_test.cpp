@@ -102,18 +102,18 @@ TEST_F(SecurityTest, ASecureProfileWithoutAKeystoreFailsBeforeTouchingTheNetwork
 TEST_F(SecurityTest, AuthorisedParticipantsExchangeEncryptedCommands) {
   Participant physics(secure("physics")), expert(secure("expert"));
   EXPECT_EQ(expert.security_identity(), "expert");
-  Writer<wire::CommandPubSubType> writer(expert, std::string(topics::kCommand), qos::kStream);
-  Reader<wire::CommandPubSubType> reader(physics, std::string(topics::kCommand), qos::kStream);
+  Writer<wire::CommandPubSubType> writer(expert, topics::kCommand);
+  Reader<wire::CommandPubSubType> reader(physics, topics::kCommand, {}, qos::kStream);
   ASSERT_TRUE(writer.wait_for_matched(1, 10s)) << "authentication and key exchange did not complete";
   EXPECT_TRUE(deliver(writer, reader, 5s).has_value());
 }
 
 TEST_F(SecurityTest, AParticipantWithoutACertificateNeverMatchesAndItsCommandsNeverArrive) {
   Participant physics(secure("physics")), expert(secure("expert")), intruder(plain());
-  Reader<wire::CommandPubSubType> reader(physics, std::string(topics::kCommand), qos::kStream);
-  Writer<wire::CommandPubSubType> rogue(intruder, std::string(topics::kCommand), qos::kStream);
+  Reader<wire::CommandPubSubType> reader(physics, topics::kCommand, {}, qos::kStream);
+  Writer<wire::CommandPubSubType> rogue(intruder, topics::kCommand);
   // The authorised writer proves the reader works, so the intruder's silence is not a slow start.
-  Writer<wire::CommandPubSubType> writer(expert, std::string(topics::kCommand), qos::kStream);
+  Writer<wire::CommandPubSubType> writer(expert, topics::kCommand);
   ASSERT_TRUE(writer.wait_for_matched(1, 10s));
   EXPECT_FALSE(deliver(rogue, reader, 2s).has_value()) << "an unauthenticated command reached physics";
   EXPECT_EQ(rogue.matched_count(), 0);
@@ -123,17 +123,17 @@ TEST_F(SecurityTest, AParticipantWithoutACertificateNeverMatchesAndItsCommandsNe
 TEST_F(SecurityTest, AnAuthenticatedIdentityWithoutAGrantToPublishCommandsIsRefused) {
   Participant camera(secure("camera"));
   try {
-    Writer<wire::CommandPubSubType> w(camera, std::string(topics::kCommand), qos::kStream);
+    Writer<wire::CommandPubSubType> w(camera, topics::kCommand);
     FAIL() << "the camera may not publish commands";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("identity 'camera'"), std::string::npos) << e.what();
   }
   // Nor weights (only the learner), even though it may read them.
-  EXPECT_THROW((Writer<wire::SnnWeightsPubSubType>(camera, std::string(topics::kSnnWeights), qos::kLatched)),
+  EXPECT_THROW((Writer<wire::SnnWeightsPubSubType>(camera, topics::kSnnWeights)),
                std::runtime_error);
-  EXPECT_NO_THROW((Reader<wire::SnnWeightsPubSubType>(camera, std::string(topics::kSnnWeights), qos::kLatched)));
+  EXPECT_NO_THROW((Reader<wire::SnnWeightsPubSubType>(camera, topics::kSnnWeights, {}, qos::kLatched)));
   Participant learner(secure("snn_learner"));
-  EXPECT_NO_THROW((Writer<wire::SnnWeightsPubSubType>(learner, std::string(topics::kSnnWeights), qos::kLatched)));
+  EXPECT_NO_THROW((Writer<wire::SnnWeightsPubSubType>(learner, topics::kSnnWeights)));
 }
 
 TEST_F(SecurityTest, ACertificateWithoutAnyGrantCannotJoinTheDomain) {
@@ -143,13 +143,13 @@ TEST_F(SecurityTest, ACertificateWithoutAnyGrantCannotJoinTheDomain) {
 TEST_F(SecurityTest, ACertificateFromAnotherCaIsNotAuthenticated) {
   // The foreign keystore is complete and self-consistent: only its CA is not ours.
   Participant physics(secure("physics")), rogue_expert(secure("expert", foreign_->dir()));
-  Reader<wire::CommandPubSubType> reader(physics, std::string(topics::kCommand), qos::kStream);
-  Writer<wire::CommandPubSubType> rogue(rogue_expert, std::string(topics::kCommand), qos::kStream);
+  Reader<wire::CommandPubSubType> reader(physics, topics::kCommand, {}, qos::kStream);
+  Writer<wire::CommandPubSubType> rogue(rogue_expert, topics::kCommand);
   EXPECT_FALSE(deliver(rogue, reader, 3s).has_value()) << "a command signed by a foreign CA reached physics";
   EXPECT_EQ(reader.matched_count(), 0);
   // The same reader does take commands from our own expert: the rogue's silence is the CA's doing.
   Participant expert(secure("expert"));
-  Writer<wire::CommandPubSubType> writer(expert, std::string(topics::kCommand), qos::kStream);
+  Writer<wire::CommandPubSubType> writer(expert, topics::kCommand);
   EXPECT_TRUE(deliver(writer, reader, 10s).has_value());
   EXPECT_EQ(reader.matched_count(), 1);
 }

@@ -31,10 +31,10 @@ class CameraNode {
       : shutdown_(*rt.shutdown),
         cfg_(cfg),
         participant_(rt.participant),
-        state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kLockstep),
-        features_writer_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
-        image_writer_(participant_, std::string(dds::topics::kCameraImage), dds::qos::kLatched),
-        reporter_(participant_, "camera"),
+        state_reader_(participant_, dds::topics::kState, rt.ns, dds::qos::kLockstep),
+        features_writer_(participant_, dds::topics::kFeatures, rt.ns),
+        image_writer_(participant_, dds::topics::kCameraImage, rt.ns),
+        reporter_(participant_, rt.node),
         pipeline_(world, cfg) {
     for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
              &state_reader_, &features_writer_, &image_writer_}) {
@@ -44,6 +44,7 @@ class CameraNode {
   }
 
   void run() {
+    reporter_.refuse_duplicate();  // one per kind and namespace
     reporter_.set_state(dds::NodeState::Idle);
     while (!shutdown_.requested()) {
       ws_.wait(dds::NodeStatusReporter::kPeriod);

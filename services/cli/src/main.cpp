@@ -4,6 +4,7 @@
 
 #include "spikeservo/common/duration.hpp"
 #include "spikeservo/common/episode_ids.hpp"
+#include "spikeservo/common/worker_namespace.hpp"
 #include "spikeservo/cli/cli_config.hpp"
 #include "spikeservo/cli/cli_core.hpp"
 #include "spikeservo/common/initial_pose.hpp"
@@ -108,8 +109,8 @@ int episode_in_process(const EpisodeArgs& a, const EpisodeRequest& r, const Worl
 int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldConfig& world, const CliConfig& cfg,
                      dds::NodeRuntime& rt) {
   dds::Participant p(rt.participant);
-  dds::Writer<wire::EpisodeRequestPubSubType> request_writer(p, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest);
-  dds::Reader<wire::EpisodeStatusPubSubType> status_reader(p, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents);
+  dds::Writer<wire::EpisodeRequestPubSubType> request_writer(p, dds::topics::kEpisodeRequest, rt.ns);
+  dds::Reader<wire::EpisodeStatusPubSubType> status_reader(p, dds::topics::kEpisodeStatus, rt.ns, dds::qos::kEvents);
   const int domain = rt.participant.domain_id;
   if (!request_writer.wait_for_matched(1, ms(cfg.connect_timeout_s)) ||
       !status_reader.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
@@ -165,7 +166,7 @@ int select_source(const SelectArgs& a, const CliConfig& cfg, dds::NodeRuntime& r
   if (!source || *source == CommandSource::None) throw std::invalid_argument("select takes expert, snn or external");
   if (a.at_step < SourceSelect::kNextStep) throw std::invalid_argument("--at-step must be >= 0");
   dds::Participant p(rt.participant);
-  dds::Writer<wire::SourceSelectPubSubType> writer(p, std::string(dds::topics::kSourceSelect), dds::qos::kLatched);
+  dds::Writer<wire::SourceSelectPubSubType> writer(p, dds::topics::kSourceSelect, rt.ns);
   if (!writer.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
     return no_answer(fmt::format("no physics service answered on DDS domain {} within {:.1f} s",
                                  rt.participant.domain_id, cfg.connect_timeout_s));
@@ -227,7 +228,7 @@ SnnWeightsUpdate weights_packet(const WeightsPublishArgs& a) {
 // starts later does not get it.
 int weights_publish(const SnnWeightsUpdate& packet, const CliConfig& cfg, dds::NodeRuntime& rt) {
   dds::Participant p(rt.participant);
-  dds::Writer<wire::SnnWeightsPubSubType> writer(p, std::string(dds::topics::kSnnWeights), dds::qos::kLatched);
+  dds::Writer<wire::SnnWeightsPubSubType> writer(p, dds::topics::kSnnWeights);
   if (!writer.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
     return no_answer(fmt::format("no snn_inference service answered on DDS domain {} within {:.1f} s "
                                  "(nothing published)",
@@ -280,19 +281,26 @@ void print_status(const std::map<std::string, NodeReport>& nodes, const std::opt
     for (const auto& [name, n] : nodes) {
       nlohmann::ordered_json e = nlohmann::ordered_json::array();
       for (const auto& ep : n.endpoints) e.push_back({{"topic", ep.topic}, {"writer", ep.is_writer}, {"matched", ep.matched}});
-      j.push_back({{"node", name}, {"pid", n.pid}, {"host", n.host}, {"state", std::string(node_state_name(n.state))},
+      j.push_back({{"node", name}, {"namespace", std::string(namespace_of(name))}, {"pid", n.pid}, {"host", n.host}, {"state", std::string(node_state_name(n.state))},
                    {"episode", n.episode_id}, {"step", n.step}, {"uptime_s", n.uptime_s}, {"detail", n.detail},
                    {"endpoints", e}});
     }
     std::cout << j.dump() << std::endl;
     return;
   }
-  std::printf("%-14s %-8s %-14s %-9s %-10s %-6s %-9s %s\n", "NODE", "PID", "HOST", "STATE", "EPISODE", "STEP", "UPTIME",
+  std::printf("%-20s %-8s %-14s %-9s %-10s %-6s %-9s %s\n", "NODE", "PID", "HOST", "STATE", "EPISODE", "STEP", "UPTIME",
               "DETAIL");
   for (const auto& [name, n] : nodes) {
-    std::printf("%-14s %-8u %-14s %-9s %-10u %-6u %-9s %s\n", name.c_str(), n.pid, n.host.c_str(),
+    std::printf("%-20s %-8u %-14s %-9s %-10u %-6u %-9s %s\n", name.c_str(), n.pid, n.host.c_str(),
                 std::string(node_state_name(n.state)).c_str(), n.episode_id, n.step,
                 fmt::format("{:.1f}s", n.uptime_s).c_str(), n.detail.c_str());
+  }
+  // One line per worker (namespace): what its physics is doing.
+  for (const auto& [name, n] : nodes) {
+    const std::string_view ns = namespace_of(name);
+    if (ns.empty() || name != qualified_node_name(ns, "physics")) continue;
+    std::printf("worker %s: %s, episode %u step %u\n", std::string(ns).c_str(), std::string(node_state_name(n.state)).c_str(),
+                n.episode_id, n.step);
   }
   if (last) {
     std::printf("last episode: %u %s (%s), %u steps\n", last->episode_id, std::string(to_string(last->outcome)).c_str(),
@@ -302,8 +310,8 @@ void print_status(const std::map<std::string, NodeReport>& nodes, const std::opt
 
 int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   dds::Participant p(rt.participant);
-  dds::Reader<wire::NodeStatusPubSubType> nodes_reader(p, std::string(dds::topics::kNodeStatus), dds::qos::kLatched);
-  dds::Reader<wire::EpisodeStatusPubSubType> episodes_reader(p, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents);
+  dds::Reader<wire::NodeStatusPubSubType> nodes_reader(p, dds::topics::kNodeStatus);
+  dds::Reader<wire::EpisodeStatusPubSubType> episodes_reader(p, dds::topics::kEpisodeStatus, rt.ns, dds::qos::kEvents);
   dds::WaitSet ws;
   ws.attach(nodes_reader.data_condition()).attach(rt.shutdown->guard());
   std::map<std::string, NodeReport> nodes;
@@ -350,7 +358,7 @@ struct SnapshotArgs {
 // The newest camera frame, with the detection drawn, written as an image file.
 int snapshot(const SnapshotArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   dds::Participant p(rt.participant);
-  dds::Reader<wire::CameraImagePubSubType> reader(p, std::string(dds::topics::kCameraImage), dds::qos::kLatched);
+  dds::Reader<wire::CameraImagePubSubType> reader(p, dds::topics::kCameraImage, rt.ns, dds::qos::kLatched);
   dds::WaitSet ws;
   ws.attach(reader.data_condition()).attach(rt.shutdown->guard());
   wire::CameraImage m;
@@ -375,6 +383,42 @@ int snapshot(const SnapshotArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) 
   j["width"] = m.width();
   j["height"] = m.height();
   std::cout << j.dump() << std::endl;
+  return 0;
+}
+
+// The topic table (spikeservo/dds/topics.hpp), for people and for tools: make-certs.sh builds
+// its grants from the JSON.
+int print_topics(bool json, const std::string& ns) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  for (const dds::TopicSpec& t : dds::all_topics()) {
+    nlohmann::ordered_json readers = nlohmann::ordered_json::array(), publishers = nlohmann::ordered_json::array();
+    for (auto r : t.reader_roles) {
+      if (!r.empty()) readers.push_back(std::string(r));
+    }
+    for (auto p : t.publishers) {
+      if (!p.empty()) publishers.push_back(std::string(p));
+    }
+    j.push_back({{"name", std::string(t.name)},
+                 {"dds_name", dds::topic_name(t, ns)},
+                 {"type", std::string(t.type)},
+                 {"scope", t.scope == dds::Scope::Worker ? "worker" : "global"},
+                 {"writer_role", std::string(t.writer_role)},
+                 {"reader_roles", readers},
+                 {"publishers", publishers}});
+  }
+  if (json) {
+    std::cout << j.dump() << std::endl;
+    return 0;
+  }
+  std::printf("%-32s %-32s %-7s %-8s %-26s %s\n", "DDS TOPIC", "TYPE", "SCOPE", "WRITER", "READERS", "PUBLISHERS");
+  for (const auto& t : j) {
+    std::string readers, publishers;
+    for (const auto& r : t["reader_roles"]) readers += (readers.empty() ? "" : ",") + r.get<std::string>();
+    for (const auto& p : t["publishers"]) publishers += (publishers.empty() ? "" : ",") + p.get<std::string>();
+    std::printf("%-32s %-32s %-7s %-8s %-26s %s\n", t["dds_name"].get<std::string>().c_str(),
+                t["type"].get<std::string>().c_str(), t["scope"].get<std::string>().c_str(),
+                t["writer_role"].get<std::string>().c_str(), readers.c_str(), publishers.c_str());
+  }
   return 0;
 }
 
@@ -449,6 +493,10 @@ int run(int argc, char** argv) {
   report_cmd->add_option("dir", report_dir, "the --out directory of spikeservo evaluate")->required();
   report_cmd->add_option("--train-log", report_train_log, "the learner's train_log.jsonl, for the training curves");
 
+  bool topics_json = false;
+  auto* topics_cmd = app.add_subcommand("topics", "list every topic: DDS name, type, scope, QoS roles, publishers");
+  topics_cmd->add_flag("--json", topics_json, "print JSON");
+
   CLI11_PARSE(app, argc, argv);
   init_logging("cli", options.log_level);
   const auto cfg = options.load_config<CliConfig>();
@@ -465,6 +513,7 @@ int run(int argc, char** argv) {
     return weights_publish(packet, cfg, rt);
   }
   if (report_cmd->parsed()) return report(report_dir, report_train_log);
+  if (topics_cmd->parsed()) return print_topics(topics_json, resolve_namespace(options.ns));
   if (eval_cmd->parsed()) {
     const auto inference = eval_inference.load();
     ev.connect_timeout_s = cfg.connect_timeout_s;

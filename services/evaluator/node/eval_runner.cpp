@@ -53,14 +53,14 @@ class Runner {
         o_(o),
         task_(task),
         participant_(rt.participant),
-        requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
-        weights_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
-        states_(participant_, std::string(dds::topics::kState), dds::qos::kRecorder),
-        features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kRecorder),
-        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kRecorder),
-        telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kRecorder),
-        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
-        images_(participant_, std::string(dds::topics::kCameraImage), dds::qos::kLatched) {
+        requests_(participant_, dds::topics::kEpisodeRequest, rt_.ns),
+        weights_(participant_, dds::topics::kSnnWeights),
+        states_(participant_, dds::topics::kState, rt_.ns, dds::qos::kRecorder),
+        features_(participant_, dds::topics::kFeatures, rt_.ns, dds::qos::kRecorder),
+        commands_(participant_, dds::topics::kCommand, rt_.ns, dds::qos::kRecorder),
+        telemetry_(participant_, dds::topics::kSnnTelemetry, rt_.ns, dds::qos::kRecorder),
+        status_(participant_, dds::topics::kEpisodeStatus, rt_.ns, dds::qos::kEvents),
+        images_(participant_, dds::topics::kCameraImage, rt_.ns, dds::qos::kLatched) {
     ws_.attach(states_.data_condition())
         .attach(features_.data_condition())
         .attach(commands_.data_condition())

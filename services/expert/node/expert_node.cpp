@@ -24,9 +24,9 @@ class ExpertNode {
   ExpertNode(dds::NodeRuntime& rt, const ExpertConfig& cfg, const Eigen::Vector3d& target_W)
       : shutdown_(*rt.shutdown),
         participant_(rt.participant),
-        state_reader_(participant_, std::string(dds::topics::kState), dds::qos::kLockstep),
-        command_writer_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
-        reporter_(participant_, "expert"),
+        state_reader_(participant_, dds::topics::kState, rt.ns, dds::qos::kLockstep),
+        command_writer_(participant_, dds::topics::kCommand, rt.ns),
+        reporter_(participant_, rt.node),
         expert_(cfg, target_W) {
     reporter_.track(state_reader_);
     reporter_.track(command_writer_);
@@ -34,6 +34,7 @@ class ExpertNode {
   }
 
   void run() {
+    reporter_.refuse_duplicate();  // one per kind and namespace
     reporter_.set_state(dds::NodeState::Idle);
     while (!shutdown_.requested()) {
       ws_.wait(dds::NodeStatusReporter::kPeriod);

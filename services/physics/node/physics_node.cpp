@@ -36,12 +36,12 @@ class PhysicsNode final : private LockstepPort {
       : shutdown_(*rt.shutdown),
         cfg_(cfg),
         participant_(rt.participant),
-        state_writer_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
-        status_writer_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
-        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kLockstep),
-        request_reader_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
-        select_reader_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched),
-        reporter_(participant_, "physics"),
+        state_writer_(participant_, dds::topics::kState, rt.ns),
+        status_writer_(participant_, dds::topics::kEpisodeStatus, rt.ns),
+        command_reader_(participant_, dds::topics::kCommand, rt.ns, dds::qos::kLockstep),
+        request_reader_(participant_, dds::topics::kEpisodeRequest, rt.ns, dds::qos::kRequest),
+        select_reader_(participant_, dds::topics::kSourceSelect, rt.ns, dds::qos::kLatched),
+        reporter_(participant_, rt.node),
         sim_(world, cfg) {
     for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
              &state_writer_, &status_writer_, &command_reader_, &request_reader_, &select_reader_}) {
@@ -55,7 +55,7 @@ class PhysicsNode final : private LockstepPort {
         .attach(shutdown_.guard());
     step_ws_.attach(command_reader_.data_condition()).attach(shutdown_.guard());
     if (cfg_.mode == PhysicsMode::Lockstep && cfg_.lockstep.await_features) {
-      features_reader_.emplace(participant_, std::string(dds::topics::kFeatures), dds::qos::kLockstep);
+      features_reader_.emplace(participant_, dds::topics::kFeatures, rt.ns, dds::qos::kLockstep);
       reporter_.track(*features_reader_);
       step_ws_.attach(features_reader_->data_condition());
       idle_ws_.attach(features_reader_->data_condition());
@@ -64,6 +64,7 @@ class PhysicsNode final : private LockstepPort {
   }
 
   void run() {
+    reporter_.refuse_duplicate();  // one per kind and namespace
     reporter_.set_state(dds::NodeState::Idle);
     while (!shutdown_.requested()) {
       reporter_.publish_if_due();

@@ -28,11 +28,11 @@ class SnnInferenceNode {
   SnnInferenceNode(dds::NodeRuntime& rt, SnnInference& core)
       : shutdown_(*rt.shutdown),
         participant_(rt.participant),
-        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kLockstep),
-        weights_reader_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
-        command_writer_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
-        telemetry_writer_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
-        reporter_(participant_, "snn_inference"),
+        features_reader_(participant_, dds::topics::kFeatures, rt.ns, dds::qos::kLockstep),
+        weights_reader_(participant_, dds::topics::kSnnWeights, {}, dds::qos::kLatched),
+        command_writer_(participant_, dds::topics::kCommand, rt.ns),
+        telemetry_writer_(participant_, dds::topics::kSnnTelemetry, rt.ns),
+        reporter_(participant_, rt.node),
         core_(core) {
     reporter_.track(features_reader_);
     reporter_.track(weights_reader_);
@@ -50,6 +50,7 @@ class SnnInferenceNode {
   }
 
   void run() {
+    reporter_.refuse_duplicate();  // one per kind and namespace
     reporter_.set_state(dds::NodeState::Idle);
     while (!shutdown_.requested()) {
       ws_.wait(dds::NodeStatusReporter::kPeriod);
@@ -162,7 +163,7 @@ int run_snn_inference_node(const ServiceOptions& options, const std::string& wei
                  cfg.weights_file, cfg.model.proj_hidden, cfg.model.neurons, cfg.model.internal_steps);
   } else {
     spdlog::info("no weights file: not answering until SnnWeights arrive on {} (model {}x{} T={})",
-                 dds::topics::kSnnWeights, cfg.model.proj_hidden, cfg.model.neurons, cfg.model.internal_steps);
+                 dds::topic_name(dds::topics::kSnnWeights.spec), cfg.model.proj_hidden, cfg.model.neurons, cfg.model.internal_steps);
   }
   SnnInferenceNode node(rt, core);
   node.run();

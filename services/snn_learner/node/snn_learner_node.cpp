@@ -42,12 +42,12 @@ class LearnerNode {
       : shutdown_(*rt.shutdown),
         learner_(learner),
         participant_(rt.participant),
-        features_reader_(participant_, std::string(dds::topics::kFeatures), dds::qos::kRecorder),
-        command_reader_(participant_, std::string(dds::topics::kCommand), dds::qos::kRecorder),
-        status_reader_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
-        request_writer_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
-        weights_writer_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched),
-        reporter_(participant_, "snn_learner"),
+        features_reader_(participant_, dds::topics::kFeatures, rt.ns, dds::qos::kRecorder),
+        command_reader_(participant_, dds::topics::kCommand, rt.ns, dds::qos::kRecorder),
+        status_reader_(participant_, dds::topics::kEpisodeStatus, rt.ns, dds::qos::kEvents),
+        request_writer_(participant_, dds::topics::kEpisodeRequest, rt.ns),
+        weights_writer_(participant_, dds::topics::kSnnWeights),
+        reporter_(participant_, rt.node),
         recorder_(learner.config().curriculum.end_steps),
         tty_(isatty(STDOUT_FILENO) == 1) {
     for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
@@ -62,7 +62,7 @@ class LearnerNode {
 
   int run() {
     reporter_.set_state(dds::NodeState::Starting);
-    reporter_.publish_now();
+    reporter_.refuse_duplicate();  // one learner per domain
     if (!connect()) return shutdown_.requested() ? 0 : 1;
     publish_weights(learner_.announce());
     const auto& cfg = learner_.config();

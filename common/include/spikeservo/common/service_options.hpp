@@ -25,6 +25,7 @@ struct ServiceOptions {
   std::vector<std::string> world_overrides;  // --world-set, applied to the world config
   std::optional<int> domain_id;           // --domain; else SPIKESERVO_DOMAIN / ROS_DOMAIN_ID / 0
   std::string dds_profile;                // --dds-profile; else SPIKESERVO_DDS_PROFILE / spikeservo_local
+  std::optional<std::string> ns;          // --namespace; else SPIKESERVO_NAMESPACE / none (a worker's, worker_namespace.hpp)
   std::string log_level = "info";
   bool print_config = false;
 
@@ -50,6 +51,9 @@ void add_service_options(CLI::App& app, ServiceOptions& options, const std::stri
 int resolve_domain_id(std::optional<int> flag);
 // Participant profile: the flag, else SPIKESERVO_DDS_PROFILE, else "spikeservo_local".
 std::string resolve_dds_profile(const std::string& flag);
+// Worker namespace: the flag, else SPIKESERVO_NAMESPACE, else none. Throws config::ConfigError
+// naming --namespace or the variable for a malformed one.
+std::string resolve_namespace(const std::optional<std::string>& flag);
 
 // Runs a service body with uniform error reporting: config errors exit 2, runtime errors 1,
 // each with one clear line on stderr.

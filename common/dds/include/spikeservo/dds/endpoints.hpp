@@ -2,6 +2,7 @@
 // RAII DataWriter / DataReader with QoS from named XML profiles ("<role>_writer", "<role>_reader").
 
 #include "spikeservo/dds/participant.hpp"
+#include "spikeservo/dds/topics.hpp"
 
 #include <fastdds/dds/core/condition/StatusCondition.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -40,6 +41,7 @@ class WriterBase : public EndpointInfo {
   // Blocks until every matched reliable reader acknowledged everything written so far.
   bool wait_for_acknowledgments(std::chrono::milliseconds timeout);
   [[nodiscard]] fdds::DataWriter& get() { return *writer_; }
+  [[nodiscard]] Participant& participant() const { return participant_; }
 
  protected:
   bool write_raw(void* sample);
@@ -54,11 +56,19 @@ template <class PubSubType>
 class Writer final : public WriterBase {
  public:
   using Msg = typename PubSubType::type;
+  // A topic of the table (topics.hpp), in namespace `ns` if it is a worker topic.
+  explicit Writer(Participant& participant, const Topic<PubSubType>& topic, std::string_view ns = {})
+      : WriterBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new PubSubType()), topic.spec.writer_role) {}
+  // Any topic name and role: for the DDS layer's own tests and benchmarks.
   Writer(Participant& participant, const std::string& topic, std::string_view qos_role)
       : WriterBase(participant, topic, fdds::TypeSupport(new PubSubType()), qos_role) {}
   // False when Fast DDS refused the sample (logged); never throws.
   bool write(const Msg& msg) { return write_raw(const_cast<Msg*>(&msg)); }
 };
+
+// `role`, or the topic's usual reader role when empty; std::logic_error when the table does not
+// list it for the topic.
+std::string_view checked_reader_role(const TopicSpec& topic, std::string_view role);
 
 class ReaderBase : public EndpointInfo {
  public:
@@ -89,6 +99,13 @@ template <class PubSubType>
 class Reader final : public ReaderBase {
  public:
   using Msg = typename PubSubType::type;
+  // A topic of the table in namespace `ns` (worker topics), with one of the reader roles the
+  // table lists for it (std::logic_error otherwise); empty = the table's usual one.
+  Reader(Participant& participant, const Topic<PubSubType>& topic, std::string_view ns = {},
+         std::string_view qos_role = {})
+      : ReaderBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new PubSubType()),
+                   checked_reader_role(topic.spec, qos_role)) {}
+  // Any topic name and role: for the DDS layer's own tests and benchmarks.
   Reader(Participant& participant, const std::string& topic, std::string_view qos_role)
       : ReaderBase(participant, topic, fdds::TypeSupport(new PubSubType()), qos_role) {}
   // Takes the next valid sample into `out`; false when none is left.

@@ -32,6 +32,13 @@ class NodeStatusReporter {
   void publish_if_due();
   void publish_now();
 
+  // Two services of one kind in one namespace would both answer the same topics. Publishes this
+  // node's status, listens until the node-status matches are still for `settle` (at most
+  // `limit`), and throws std::runtime_error naming the other one when a live node of the same
+  // name (another pid or host) reports. Of two started together, the younger one stops.
+  void refuse_duplicate(std::chrono::milliseconds settle = std::chrono::milliseconds(300),
+                        std::chrono::milliseconds limit = std::chrono::milliseconds(3000));
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -253,7 +253,7 @@ inline void fill(wire::NodeStatus& m, HostileValues& h) {
   m.detail(h.text(256));
   std::vector<wire::EndpointStatus> endpoints(h.length(16));
   for (auto& e : endpoints) {
-    e.topic(h.pick(2) == 0 ? std::string(dds::topics::kState) : h.text(96));
+    e.topic(h.pick(2) == 0 ? dds::topic_name(dds::topics::kState.spec) : h.text(96));
     e.is_writer(h.boolean());
     e.matched(h.uint<std::uint32_t>());
   }
@@ -314,19 +314,17 @@ class HostilePublisher {
   explicit HostilePublisher(int domain, std::uint64_t seed, std::vector<std::uint8_t> good_weights = {})
       : participant_(participant_options(domain, "spikeservo/hostile")), values_(seed), good_(std::move(good_weights)) {
     namespace t = dds::topics;
-    namespace q = dds::qos;
     namespace w = spikeservo::msg;
-    add<w::StatePubSubType>("state", t::kState, q::kStream);
-    add<w::CommandPubSubType>("command", t::kCommand, q::kStream);
-    add<w::FeaturesPubSubType>("features", t::kFeatures, q::kStream);
-    add<w::SnnTelemetryPubSubType>("snn_telemetry", t::kSnnTelemetry, q::kStream);
-    add<w::CameraImagePubSubType>("camera_image", t::kCameraImage, q::kLatched);
-    add<w::EpisodeRequestPubSubType>("episode_request", t::kEpisodeRequest, q::kRequest);
-    add<w::EpisodeStatusPubSubType>("episode_status", t::kEpisodeStatus, q::kEvents);
-    add<w::SourceSelectPubSubType>("source_select", t::kSourceSelect, q::kLatched);
-    add<w::NodeStatusPubSubType>("node_status", t::kNodeStatus, q::kLatched);
-    add<w::SnnWeightsPubSubType>("snn_weights", t::kSnnWeights, q::kLatched,
-                                 [this](w::SnnWeights& m) { hostile::fill(m, values_, good_); });
+    add("state", t::kState);
+    add("command", t::kCommand);
+    add("features", t::kFeatures);
+    add("snn_telemetry", t::kSnnTelemetry);
+    add("camera_image", t::kCameraImage);
+    add("episode_request", t::kEpisodeRequest);
+    add("episode_status", t::kEpisodeStatus);
+    add("source_select", t::kSourceSelect);
+    add("node_status", t::kNodeStatus);
+    add("snn_weights", t::kSnnWeights, [this](w::SnnWeights& m) { hostile::fill(m, values_, good_); });
   }
 
   // Publishes `n` hostile samples on `topic` (a key of topics()), in batches acknowledged by
@@ -345,8 +343,8 @@ class HostilePublisher {
 
  private:
   template <class PubSubType, class Fill>
-  void add(const std::string& name, std::string_view topic, std::string_view role, Fill fill) {
-    auto writer = std::make_shared<dds::Writer<PubSubType>>(participant_, std::string(topic), role);
+  void add(const std::string& name, const dds::Topic<PubSubType>& topic, Fill fill) {
+    auto writer = std::make_shared<dds::Writer<PubSubType>>(participant_, topic);
     storms_[name] = [writer, fill](std::size_t n) {
       writer->wait_for_matched(1, std::chrono::milliseconds(2000));
       std::size_t written = 0;
@@ -361,8 +359,8 @@ class HostilePublisher {
     };
   }
   template <class PubSubType>
-  void add(const std::string& name, std::string_view topic, std::string_view role) {
-    add<PubSubType>(name, topic, role, [this](typename PubSubType::type& m) { hostile::fill(m, values_); });
+  void add(const std::string& name, const dds::Topic<PubSubType>& topic) {
+    add(name, topic, [this](typename PubSubType::type& m) { hostile::fill(m, values_); });
   }
 
   dds::Participant participant_;

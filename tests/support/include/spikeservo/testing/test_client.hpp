@@ -35,18 +35,19 @@ namespace wire = spikeservo::msg;
 
 class TestClient {
  public:
-  explicit TestClient(int domain)
-      : participant_(options(domain)),
-        states_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
-        status_(participant_, std::string(dds::topics::kEpisodeStatus), dds::qos::kEvents),
-        nodes_(participant_, std::string(dds::topics::kNodeStatus), dds::qos::kLatched),
-        commands_(participant_, std::string(dds::topics::kCommand), dds::qos::kStream),
-        requests_(participant_, std::string(dds::topics::kEpisodeRequest), dds::qos::kRequest),
-        selects_(participant_, std::string(dds::topics::kSourceSelect), dds::qos::kLatched),
-        features_(participant_, std::string(dds::topics::kFeatures), dds::qos::kStream),
-        state_writer_(participant_, std::string(dds::topics::kState), dds::qos::kStream),
-        telemetry_(participant_, std::string(dds::topics::kSnnTelemetry), dds::qos::kStream),
-        weights_writer_(participant_, std::string(dds::topics::kSnnWeights), dds::qos::kLatched) {
+  explicit TestClient(int domain, const std::string& ns = {})
+      : ns_(ns),
+        participant_(options(domain)),
+        states_(participant_, dds::topics::kState, ns, dds::qos::kStream),
+        status_(participant_, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents),
+        nodes_(participant_, dds::topics::kNodeStatus),
+        commands_(participant_, dds::topics::kCommand, ns),
+        requests_(participant_, dds::topics::kEpisodeRequest, ns),
+        selects_(participant_, dds::topics::kSourceSelect, ns),
+        features_(participant_, dds::topics::kFeatures, ns, dds::qos::kStream),
+        state_writer_(participant_, dds::topics::kState, ns),
+        telemetry_(participant_, dds::topics::kSnnTelemetry, ns, dds::qos::kStream),
+        weights_writer_(participant_, dds::topics::kSnnWeights) {
     ws_.attach(states_.data_condition());
     features_ws_.attach(features_.data_condition());
   }
@@ -65,12 +66,15 @@ class TestClient {
     return weights_writer_.wait_for_acknowledgments(5000ms);
   }
 
-  // Waits until `node` reports that its endpoint on `topic` matched at least `n` peers, so
-  // samples published from now on reach this client (matching is not symmetric in time).
-  bool node_matched(const std::string& node, std::string_view topic, bool writer, std::uint32_t n,
+  // Waits until `node` (of this client's namespace) reports that its endpoint on `topic` matched
+  // at least `n` peers, so samples published from now on reach this client (matching is not
+  // symmetric in time).
+  template <class PubSubType>
+  bool node_matched(const std::string& node, const dds::Topic<PubSubType>& topic, bool writer, std::uint32_t n,
                     std::chrono::seconds timeout = 10s) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    const std::string key = node + "|" + std::string(topic) + (writer ? "|w" : "|r");
+    const std::string key =
+        qualified_node_name(ns_, node) + "|" + dds::topic_name(topic.spec, ns_) + (writer ? "|w" : "|r");
     while (std::chrono::steady_clock::now() < deadline) {
       wire::NodeStatus m;
       while (nodes_.take(m)) {
@@ -83,7 +87,8 @@ class TestClient {
     }
     return false;
   }
-  bool physics_matched(std::string_view topic, bool writer, std::uint32_t n, std::chrono::seconds timeout = 10s) {
+  template <class PubSubType>
+  bool physics_matched(const dds::Topic<PubSubType>& topic, bool writer, std::uint32_t n, std::chrono::seconds timeout = 10s) {
     return node_matched("physics", topic, writer, n, timeout);
   }
 
@@ -146,6 +151,7 @@ class TestClient {
     o.name = "spikeservo/test";
     return o;
   }
+  std::string ns_;
   dds::Participant participant_;
   dds::Reader<wire::StatePubSubType> states_;
   dds::Reader<wire::EpisodeStatusPubSubType> status_;
