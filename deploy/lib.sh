@@ -30,6 +30,29 @@ place() {
   host_prefix=(ip netns exec "$ns")
 }
 
+# Secure profiles (spikeservo_secure*) load a keystore (docs/security.md). The deploy scripts
+# default SPIKESERVO_SECURITY_DIR to make-certs.sh's default output, so that a set started with
+# sudo (which drops the caller's environment) finds it too.
+secure_profile() { [[ "${SPIKESERVO_DDS_PROFILE:-}" == spikeservo_secure* ]]; }
+
+# Checks, before anything starts, what the profile in SPIKESERVO_DDS_PROFILE needs from the
+# environment (`from` names where the settings came from, for the messages): a keystore for a
+# secure profile (exported as an absolute path), the host list of the secure multi-host profile.
+check_profile_environment() {
+  local from=$1 profile=${SPIKESERVO_DDS_PROFILE:-spikeservo_local} dir
+  if secure_profile; then
+    dir=${SPIKESERVO_SECURITY_DIR:-$root/run/security}
+    [ -d "$dir" ] || die "profile $profile uses DDS-Security, but there is no keystore at $dir (make one with deploy/security/make-certs.sh, or set SPIKESERVO_SECURITY_DIR)"
+    SPIKESERVO_SECURITY_DIR=$(cd "$dir" && pwd)
+    export SPIKESERVO_SECURITY_DIR
+  fi
+  # The hosts are not in the XML: spikeservo/dds/peers.cpp reads them from SPIKESERVO_PEERS.
+  if [ "$profile" = spikeservo_secure_peers ] && [ -z "${SPIKESERVO_PEERS:-}" ]; then
+    die "$from sets SPIKESERVO_DDS_PROFILE=$profile, which finds the other hosts in SPIKESERVO_PEERS, but SPIKESERVO_PEERS is not set: list every host's IPv4 address, e.g. SPIKESERVO_PEERS=10.0.0.1,10.0.0.2 (deploy/multihost/netns-3-hosts-secure.env)"
+  fi
+  return 0
+}
+
 # The placement and discovery settings up.sh --hosts recorded in the run directory, so that
 # status.sh and swap.sh reach the same set.
 load_hosts() {

@@ -15,4 +15,8 @@ for f in "$run_dir"/*.pid; do
   if pid=$(live_pid "$svc"); then echo "$svc: running (pid $pid)"; else echo "$svc: not running (stale pid file)"; fi
 done
 [ $any -eq 1 ] || echo "no services started from $run_dir"
-cli status --log-level error || true
+# A secure participant authenticates with each service before it hears from it: 1-3 s on this
+# 2-core machine under load, where the default 1 s of listening showed only some of them.
+listen=()
+if secure_profile; then listen=(--set status_listen_s=4); fi
+cli status --log-level error "${listen[@]}" || true

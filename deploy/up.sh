@@ -6,8 +6,9 @@
 #   deploy/up.sh fly-expert             physics, camera, expert; the expert selected
 #   deploy/up.sh fly-snn --weights W    physics, camera, expert, snn_inference flying W; the SNN selected
 #
-#   deploy/up.sh --hosts FILE ...       multi-host: placement and discovery server from FILE
-#                                       (e.g. deploy/multihost/netns-3-hosts.env; docs/deployment.md)
+#   deploy/up.sh --hosts FILE ...       multi-host: profile, placement and peers or discovery server
+#                                       from FILE (e.g. deploy/multihost/netns-3-hosts-secure.env;
+#                                       docs/deployment.md)
 #
 # Logs and pid files go to the run directory (--run-dir, $SPIKESERVO_RUN_DIR, default run/).
 # The DDS domain is $SPIKESERVO_DOMAIN (else $ROS_DOMAIN_ID, else 0). Extra arguments for one
@@ -16,6 +17,8 @@
 # Multi-host: the service `discovery` is a Fast DDS discovery server listening on
 # $SPIKESERVO_DISCOVERY_SERVER (ip:port); SPIKESERVO_PLACE_<SERVICE>=NETNS runs a service (or
 # DISCOVERY, or CLI for the readiness check) inside a network namespace standing in for a host.
+# Secure profiles (spikeservo_secure*) load the keystore $SPIKESERVO_SECURITY_DIR (default
+# run/security); spikeservo_secure_peers has no server and finds the hosts in $SPIKESERVO_PEERS.
 set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 
@@ -31,7 +34,7 @@ while [ $# -gt 0 ]; do
     --weights) weights=$2; shift 2 ;;
     --hosts) [ -f "$2" ] || die "no hosts file $2"
              hosts_file=$2; set -a; source "$2"; set +a; shift 2 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
     -*) die "unknown option $1" ;;
     train|fly-expert|fly-snn) profile=$1; shift ;;
     *) is_service "$1" || die "unknown service or profile '$1' (services: ${all_services[*]} ${extra_services[*]}; profiles: train fly-expert fly-snn)"
@@ -64,6 +67,14 @@ if [ -n "$hosts_file" ]; then
   [ "$(realpath "$hosts_file")" = "$(realpath -m "$run_dir/hosts.env")" ] || cp "$hosts_file" "$run_dir/hosts.env"
 elif [ -f "$run_dir/hosts.env" ]; then
   if any_live_service; then load_hosts; else rm -f "$run_dir/hosts.env"; fi
+fi
+check_profile_environment "${hosts_file:-the environment}"
+if [ "${SPIKESERVO_DDS_PROFILE:-}" = spikeservo_secure_peers ] && [[ " ${services[*]} " == *" discovery "* ]]; then
+  die "profile spikeservo_secure_peers has no discovery server: its participants find each other through SPIKESERVO_PEERS"
+fi
+# The keystore belongs to the set as well (status.sh, swap.sh, an operator sourcing hosts.env).
+if [ -n "$hosts_file" ] && secure_profile && ! grep -q '^SPIKESERVO_SECURITY_DIR=' "$run_dir/hosts.env"; then
+  printf 'SPIKESERVO_SECURITY_DIR=%q\n' "$SPIKESERVO_SECURITY_DIR" >> "$run_dir/hosts.env"
 fi
 domain_id > "$run_dir/domain"
 
@@ -108,8 +119,17 @@ for svc in "${services[@]}"; do
 done
 
 wanted=$(IFS=,; echo "${reported[*]}")
+# The readiness check authenticates too. A host that is not the operator's has no certificate for
+# `cli` (docs/deployment.md); it checks under the identity of a service it runs: status only reads.
+ready_check() {
+  if secure_profile && [ -z "${SPIKESERVO_SECURITY_IDENTITY:-}" ] && [ ! -f "$SPIKESERVO_SECURITY_DIR/cli.cert.pem" ]; then
+    SPIKESERVO_SECURITY_IDENTITY=${reported[0]} cli "$@"
+  else
+    cli "$@"
+  fi
+}
 connected=1
-[ -z "$wanted" ] || cli status --wait "$wanted" --timeout "$timeout" --quiet --log-level error || connected=0
+[ -z "$wanted" ] || ready_check status --wait "$wanted" --timeout "$timeout" --quiet --log-level error || connected=0
 # Connected or not, the set's shared memory is recorded for down.sh (docs/architecture.md).
 for svc in "${services[@]}"; do record_shm "$svc"; done
 if [ $connected -eq 0 ]; then

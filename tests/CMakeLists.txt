@@ -53,3 +53,16 @@ spikeservo_unit_test(cleanup_test
   LABELS multiprocess
   TIMEOUT 180)
 add_dependencies(cleanup_test spikeservo spikeservo_physics spikeservo_expert)
+
+# A participant the multi-host tests start on a host of their own: an intruder, or a control.
+spikeservo_executable(spikeservo_test_peer
+  SOURCES tools/test_peer.cpp
+  DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters nlohmann_json::nlohmann_json)
+
+spikeservo_unit_test(secure_multihost_test
+  SOURCES secure_multihost_test.cpp
+  DEPS spikeservo_test_support nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 300)
+add_dependencies(secure_multihost_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera
+                 spikeservo_snn_inference spikeservo_snn_learner spikeservo_test_peer)

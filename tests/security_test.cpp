@@ -2,6 +2,7 @@
 // and grants (deploy/security/make-certs.sh), operated by the CLI under the operator identity,
 // while an intruder on the same host and DDS domain tries to fly the vehicle.
 #include "spikeservo/dds/topics.hpp"
+#include "spikeservo/testing/command_flood.hpp"
 #include "spikeservo/testing/keystore.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/test_client.hpp"
@@ -10,7 +11,6 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <atomic>
 #include <chrono>
 #include <future>
 #include <thread>
@@ -28,36 +28,17 @@ nlohmann::json json_line(const testing::CommandResult& r) {
   return nlohmann::json::parse(r.out);
 }
 
-// An intruder that knows the episode ids and floods physics with commands for every step of
-// them, as the selected source and as EXTERNAL, steering away from the target at the speed limit.
-class CommandFlood {
+// The intruder of these tests: a participant of the default (open) profile, without a
+// certificate, running testing::CommandFlood.
+class OpenIntruder {
  public:
-  CommandFlood(int domain, std::vector<std::uint32_t> episode_ids) : client_(domain) {
-    thread_ = std::jthread([this, ids = std::move(episode_ids)](const std::stop_token& stop) {
-      while (!stop.stop_requested()) {
-        for (std::uint32_t k = 0; k <= 600 && !stop.stop_requested(); ++k) {
-          for (std::uint32_t episode_id : ids) {
-          for (CommandSource source : {CommandSource::Expert, CommandSource::External}) {
-            VelocityCommand c;
-            c.episode_id = episode_id;
-            c.step = k;
-            c.source = source;
-            c.v_W = Eigen::Vector3d(-1.0, 1.0, -0.5);
-            client_.command(c);
-            ++sent_;
-          }
-          }
-          if (k % 50 == 0) std::this_thread::sleep_for(1ms);
-        }
-      }
-    });
-  }
-  [[nodiscard]] long sent() const { return sent_.load(); }
+  OpenIntruder(int domain, std::vector<std::uint32_t> episode_ids)
+      : client_(domain), flood_([this](const VelocityCommand& c) { client_.command(c); }, std::move(episode_ids)) {}
+  [[nodiscard]] long sent() const { return flood_.sent(); }
 
  private:
-  TestClient client_;  // plain profile: no certificate
-  std::atomic<long> sent_{0};
-  std::jthread thread_;  // declared last: stopped and joined before the client goes
+  TestClient client_;          // plain profile: no certificate
+  testing::CommandFlood flood_;  // declared last: stopped before the client goes
 };
 
 class SecureProfileTest : public ::testing::Test {
@@ -70,14 +51,18 @@ class SecureProfileTest : public ::testing::Test {
 };
 
 TEST_F(SecureProfileTest, TheAuthorisedSystemFliesBitIdenticallyWhileAnUnauthenticatedFloodOfCommandsIsNeverApplied) {
-  // A short command deadline: the EXTERNAL episode below ends after 25 missed steps.
-  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.05"}}, secure_env());
+  // The EXTERNAL episode below ends after 10 missed deadlines (3 s). 0.3 s is 600 times a secure
+  // step on an idle machine (0.47 ms, docs/benchmarks.md), so the expert's episode under the flood
+  // misses none even on a loaded one.
+  ServiceSet services({"physics", "expert"},
+                      {{"physics", "--set lockstep.command_deadline_s=0.3 --set lockstep.source_lost_after_missed_steps=10"}},
+                      secure_env());
   ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err << services.log("physics");
   const auto reference = services.cli("episode --in-process --steps 300 --seed 5");
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
   const auto ref = json_line(reference);
 
-  CommandFlood flood(services.domain(), {4243, 4244});
+  OpenIntruder flood(services.domain(), {4243, 4244});
   const auto flown = services.cli("episode --steps 300 --seed 5 --episode-id 4243 --source expert");
   ASSERT_EQ(flown.exit_code, 0) << flown.out << flown.err << services.log("physics");
   const auto j = json_line(flown);
@@ -102,7 +87,7 @@ TEST_F(SecureProfileTest, WithoutTheSecureProfileTheSameIntruderFliesTheVehicle)
   // once took longer than 0.05 s (one missed deadline).
   ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.25"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
-  CommandFlood flood(services.domain(), {4245});
+  OpenIntruder flood(services.domain(), {4245});
   const auto external = services.cli("episode --steps 100 --seed 5 --episode-id 4245 --source external");
   const auto e = json_line(external);
   EXPECT_NE(e["status"], "source_lost") << external.out << external.err;

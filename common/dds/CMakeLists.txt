@@ -1,10 +1,10 @@
 spikeservo_library(spikeservo_dds
   SOURCES src/participant.cpp src/endpoints.cpp src/wait_set.cpp src/shutdown_signal.cpp
-          src/node_status_reporter.cpp src/node_runtime.cpp src/security.cpp src/topics.cpp
+          src/node_status_reporter.cpp src/node_runtime.cpp src/security.cpp src/topics.cpp src/peers.cpp
   PUBLIC_DEPS spikeservo_common spikeservo_msgs fastrtps fastcdr Threads::Threads)
 
 spikeservo_unit_test(dds_test
-  SOURCES test/endpoints_test.cpp test/shutdown_signal_test.cpp test/security_test.cpp
+  SOURCES test/endpoints_test.cpp test/shutdown_signal_test.cpp test/security_test.cpp test/peers_test.cpp
   DEPS spikeservo_dds spikeservo_test_support
   LABELS dds)
 

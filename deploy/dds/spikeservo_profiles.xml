@@ -138,6 +138,47 @@
       </rtps>
     </participant>
 
+    <!-- SECURE, multi-host: simple discovery by unicast to the listed hosts, no discovery server
+         (Fast DDS 2.9 has no secure one: docs/security.md), with spikeservo_secure's plugins.
+         SPIKESERVO_PEERS lists every host's IPv4 address (deploy/multihost/*-secure.env);
+         spikeservo/dds/peers.cpp makes them the initial peers, and this host's own listed address
+         the only interface, unicast locator and whitelist entry: nothing is multicast. 16 peer
+         ports per host: up to 16 participants on one host find each other (docs/deployment.md
+         gives the ports to open). Announcements every 0.5 s bound a late joiner's wait. -->
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>udp_peers</transport_id>
+        <type>UDPv4</type>
+        <maxInitialPeersRange>16</maxInitialPeersRange>
+      </transport_descriptor>
+    </transport_descriptors>
+    <participant profile_name="spikeservo_secure_peers">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>udp_peers</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>5</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>5</count>
+              <period><sec>0</sec><nanosec>50000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+        <propertiesPolicy>
+          <properties>
+            <property><name>spikeservo.peers_from</name><value>SPIKESERVO_PEERS</value></property>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+      </rtps>
+    </participant>
+
     <!-- Every reliable writer heartbeats every 50 ms (default 3 s): readers acknowledge on
          heartbeats, so wait_for_acknowledgments() and loss repair take at most ~50 ms. -->
 

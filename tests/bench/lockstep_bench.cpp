@@ -6,6 +6,8 @@
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/msgs/adapters.hpp"
 #include "spikeservo/testing/keystore.hpp"
+#include "spikeservo/testing/netns_hosts.hpp"
+#include "spikeservo/testing/service_control.hpp"
 #include "spikeservo/testing/service_set.hpp"
 
 #include <benchmark/benchmark.h>
@@ -19,8 +21,12 @@
 #include <spikeservo/msg/FeaturesPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <optional>
 #include <thread>
@@ -150,6 +156,63 @@ void BM_MultiProcessLockstepCameraInLoop(benchmark::State& state) {
   state.counters["control_steps_per_s"] = benchmark::Counter(static_cast<double>(total), benchmark::Counter::kIsRate);
   state.counters["x_real_time"] = benchmark::Counter(static_cast<double>(total) * 0.04, benchmark::Counter::kIsRate);
 }
+// Across network-namespace hosts (root only; deploy/netns.sh): physics on h1, the expert on h2,
+// each episode requested by the operator CLI on h3. The unsecured multi-host profile (discovery
+// server on h1) against the secure one (unicast peers, DDS-Security), in the same run. Each
+// iteration starts a CLI process, whose discovery is not part of the lockstep, so the time is
+// physics's own loop time (its EpisodeStatus.wall_time_s, reported as manual time).
+void BM_MultiProcessLockstepAcrossHosts(benchmark::State& state, const std::string& profile) {
+  if (geteuid() != 0) {
+    state.SkipWithError("network namespaces need root");
+    return;
+  }
+  const testing::NetnsHosts hosts(3);
+  if (hosts.up_result().exit_code != 0) {
+    state.SkipWithError(("deploy/netns.sh up failed: " + hosts.up_result().err).c_str());
+    return;
+  }
+  std::map<std::string, std::string> env = {{"SPIKESERVO_DDS_PROFILE", profile},
+                                            {"SPIKESERVO_PLACE_PHYSICS", hosts.ns("h1")},
+                                            {"SPIKESERVO_PLACE_EXPERT", hosts.ns("h2")},
+                                            {"SPIKESERVO_PLACE_CLI", hosts.ns("h3")}};
+  if (profile == "spikeservo_discovery_client") {
+    env["SPIKESERVO_DISCOVERY_SERVER"] = testing::NetnsHosts::address(1) + ":11811";
+    env["SPIKESERVO_PLACE_DISCOVERY"] = hosts.ns("h1");
+  } else {
+    static const testing::Keystore keystore;
+    if (!keystore.ok()) throw std::runtime_error("make-certs.sh failed: " + keystore.result().err);
+    env["SPIKESERVO_SECURITY_DIR"] = keystore.dir().string();
+    env["SPIKESERVO_PEERS"] = testing::NetnsHosts::address(1) + "," + testing::NetnsHosts::address(2) + "," +
+                              testing::NetnsHosts::address(3);
+  }
+  const testing::ServiceSet services({"physics", "expert"}, {}, env);
+  if (!services.ok()) {
+    state.SkipWithError(("services did not start: " + services.up_result().err).c_str());
+    return;
+  }
+  const auto steps = state.range(0);
+  std::int64_t total = 0;
+  std::uint32_t seed = 1;
+  for (auto _ : state) {
+    const auto r = testing::run_command(services.env_prefix() + " " + hosts.on("h3") + testing::bin_path("spikeservo") +
+                                        " episode --source expert --steps " + std::to_string(steps) + " --seed " +
+                                        std::to_string(seed++) + " --set connect_timeout_s=30");
+    const auto j = nlohmann::json::parse(r.out, nullptr, false);
+    if (r.exit_code != 0 || j.is_discarded() || j["missed_deadlines"] != 0) {
+      state.SkipWithError(("episode failed: " + r.out + r.err).c_str());
+      break;
+    }
+    state.SetIterationTime(j["wall_time_s"].get<double>());
+    total += j["steps"].get<std::int64_t>();
+  }
+  state.counters["control_steps_per_s"] = benchmark::Counter(static_cast<double>(total), benchmark::Counter::kIsRate);
+  state.counters["x_real_time"] = benchmark::Counter(static_cast<double>(total) * 0.04, benchmark::Counter::kIsRate);
+}
+BENCHMARK_CAPTURE(BM_MultiProcessLockstepAcrossHosts, discovery_client, std::string("spikeservo_discovery_client"))
+    ->Arg(2000)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK_CAPTURE(BM_MultiProcessLockstepAcrossHosts, secure_peers, std::string("spikeservo_secure_peers"))
+    ->Arg(2000)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
 BENCHMARK(BM_MultiProcessLockstepCameraInLoop)->Arg(600)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 BENCHMARK_CAPTURE(BM_MultiProcessLockstep, shm, std::string("spikeservo_local"))

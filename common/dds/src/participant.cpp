@@ -1,6 +1,7 @@
 #include "spikeservo/dds/participant.hpp"
 
 #include "spikeservo/common/paths.hpp"
+#include "spikeservo/dds/peers.hpp"
 #include "spikeservo/dds/security.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -126,6 +127,7 @@ Participant::Participant(const ParticipantOptions& options)
   }
   if (!options.name.empty()) qos.name(options.name);
   apply_discovery_server_env(qos);
+  apply_peers_from_env(qos);
   security_identity_ = apply_security_files(qos, options);
   if (options.fresh_shm_ports && qos.wire_protocol().participant_id < 0 && uses_shared_memory(qos)) {
     qos.wire_protocol().participant_id = fresh_shm_participant_id(options.domain_id);

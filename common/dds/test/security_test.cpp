@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <spikeservo/msg/CommandPubSubTypes.h>
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
+#include <spikeservo/msg/SourceSelectPubSubTypes.h>
 
 #include <chrono>
 #include <filesystem>
@@ -118,6 +119,28 @@ TEST_F(SecurityTest, AParticipantWithoutACertificateNeverMatchesAndItsCommandsNe
   EXPECT_FALSE(deliver(rogue, reader, 2s).has_value()) << "an unauthenticated command reached physics";
   EXPECT_EQ(rogue.matched_count(), 0);
   EXPECT_EQ(reader.matched_count(), 1) << "only the expert";
+}
+
+TEST_F(SecurityTest, SamplesOfEveryPayloadLengthArriveUnderPayloadProtection) {
+  // SourceSelect ends in a string: requested_by of 0 to 7 characters gives payloads of every
+  // length modulo 4. Unpadded, Fast DDS 2.9.1 decoded only those of a multiple of 4
+  // (spikeservo/dds/aligned_payload.hpp).
+  Participant physics(secure("physics")), cli(secure("cli"));
+  Reader<wire::SourceSelectPubSubType> reader(physics, topics::kSourceSelect, {}, qos::kLatched);
+  Writer<wire::SourceSelectPubSubType> writer(cli, topics::kSourceSelect);
+  ASSERT_TRUE(writer.wait_for_matched(1, 10s) && reader.wait_for_matched(1, 10s));
+  for (std::string note; note.size() < 8; note += 'x') {
+    wire::SourceSelect sel;
+    sel.requested_by(note);
+    sel.episode_id(static_cast<std::uint32_t>(note.size()));
+    ASSERT_TRUE(writer.write(sel));
+    // 10 s: acknowledged within the writer's 50 ms heartbeat when it arrives at all.
+    ASSERT_TRUE(writer.wait_for_acknowledgments(10s)) << note.size() << " characters never arrived";
+    wire::SourceSelect got;
+    ASSERT_TRUE(reader.take(got));
+    EXPECT_EQ(got.requested_by().to_string(), note);
+    EXPECT_EQ(got.episode_id(), note.size());
+  }
 }
 
 TEST_F(SecurityTest, AnAuthenticatedIdentityWithoutAGrantToPublishCommandsIsRefused) {

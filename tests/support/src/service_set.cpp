@@ -20,11 +20,11 @@ std::filesystem::path ServiceSet::source_dir() { return SPIKESERVO_SOURCE_DIR; }
 std::filesystem::path ServiceSet::build_dir() { return SPIKESERVO_BUILD_DIR; }
 
 ServiceSet::ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args,
-                       std::map<std::string, std::string> env)
+                       std::map<std::string, std::string> env, const std::string& up_options)
     : env_(std::move(env)) {
   char tmpl[] = "/tmp/spikeservo-test-run-XXXXXX";
   run_dir_ = mkdtemp(tmpl);
-  up_ = up(services, args);
+  up_ = up(services, args, up_options);
 }
 
 CommandResult ServiceSet::up(const std::vector<std::string>& services, const std::map<std::string, std::string>& args,
@@ -35,9 +35,13 @@ CommandResult ServiceSet::up(const std::vector<std::string>& services, const std
     for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     cmd += " SPIKESERVO_ARGS_" + upper + "=" + shell_quote(a);
   }
-  cmd += " bash " + shell_quote((source_dir() / "deploy" / "up.sh").string()) + " " + up_options;
+  // up.sh waits 20 s for readiness by default, an operator's figure; discovery on the suite's
+  // shared two cores has taken longer, so a test waits 40 s unless it says otherwise.
+  const bool own_timeout = up_options.find("--timeout") != std::string::npos;
+  cmd += " bash " + shell_quote((source_dir() / "deploy" / "up.sh").string()) + (own_timeout ? " " : " --timeout 40 ") +
+         up_options;
   for (const auto& s : services) cmd += " " + s;
-  return run_command(cmd, std::chrono::seconds(60));
+  return run_command(cmd, std::chrono::seconds(90));
 }
 
 ServiceSet::~ServiceSet() {
@@ -77,8 +81,10 @@ std::string ServiceSet::log(const std::string& service) const {
 }
 
 CommandResult ServiceSet::cli(const std::string& args, std::chrono::seconds timeout) const {
-  return run_command(env_prefix() + " " + shell_quote((build_dir() / "bin" / "spikeservo").string()) + " " + args,
-                     timeout);
+  static constexpr const char* kPatientWaits =
+      " --set connect_timeout_s=30 --set ack_timeout_s=30 --set start_timeout_s=30 ";
+  return run_command(
+      env_prefix() + " " + shell_quote((build_dir() / "bin" / "spikeservo").string()) + kPatientWaits + args, timeout);
 }
 
 }  // namespace spikeservo::testing

@@ -1,6 +1,7 @@
 #pragma once
 // RAII DataWriter / DataReader with QoS from named XML profiles ("<role>_writer", "<role>_reader").
 
+#include "spikeservo/dds/aligned_payload.hpp"
 #include "spikeservo/dds/participant.hpp"
 #include "spikeservo/dds/topics.hpp"
 
@@ -58,10 +59,10 @@ class Writer final : public WriterBase {
   using Msg = typename PubSubType::type;
   // A topic of the table (topics.hpp), in namespace `ns` if it is a worker topic.
   explicit Writer(Participant& participant, const Topic<PubSubType>& topic, std::string_view ns = {})
-      : WriterBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new PubSubType()), topic.spec.writer_role) {}
+      : WriterBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new AlignedPayload<PubSubType>()), topic.spec.writer_role) {}
   // Any topic name and role: for the DDS layer's own tests and benchmarks.
   Writer(Participant& participant, const std::string& topic, std::string_view qos_role)
-      : WriterBase(participant, topic, fdds::TypeSupport(new PubSubType()), qos_role) {}
+      : WriterBase(participant, topic, fdds::TypeSupport(new AlignedPayload<PubSubType>()), qos_role) {}
   // False when Fast DDS refused the sample (logged); never throws.
   bool write(const Msg& msg) { return write_raw(const_cast<Msg*>(&msg)); }
 };
@@ -103,11 +104,11 @@ class Reader final : public ReaderBase {
   // table lists for it (std::logic_error otherwise); empty = the table's usual one.
   Reader(Participant& participant, const Topic<PubSubType>& topic, std::string_view ns = {},
          std::string_view qos_role = {})
-      : ReaderBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new PubSubType()),
+      : ReaderBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new AlignedPayload<PubSubType>()),
                    checked_reader_role(topic.spec, qos_role)) {}
   // Any topic name and role: for the DDS layer's own tests and benchmarks.
   Reader(Participant& participant, const std::string& topic, std::string_view qos_role)
-      : ReaderBase(participant, topic, fdds::TypeSupport(new PubSubType()), qos_role) {}
+      : ReaderBase(participant, topic, fdds::TypeSupport(new AlignedPayload<PubSubType>()), qos_role) {}
   // Takes the next valid sample into `out`; false when none is left.
   bool take(Msg& out) { return take_raw(&out); }
 };

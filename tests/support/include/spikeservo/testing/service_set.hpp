@@ -20,8 +20,9 @@ class ServiceSet {
  public:
   // `args` holds extra command-line arguments per service, e.g. {"physics", "--set a=b"}.
   // `env` is extra environment for the services and for cli() (e.g. SPIKESERVO_DDS_PROFILE).
+  // `up_options` go to up.sh (e.g. "--hosts FILE").
   explicit ServiceSet(std::vector<std::string> services, std::map<std::string, std::string> args = {},
-                      std::map<std::string, std::string> env = {});
+                      std::map<std::string, std::string> env = {}, const std::string& up_options = "");
   ~ServiceSet();
   ServiceSet(const ServiceSet&) = delete;
   ServiceSet& operator=(const ServiceSet&) = delete;
@@ -32,7 +33,9 @@ class ServiceSet {
   [[nodiscard]] const std::filesystem::path& run_dir() const { return run_dir_; }
   [[nodiscard]] pid_t pid(const std::string& service) const;
   [[nodiscard]] std::string log(const std::string& service) const;
-  // Runs the operator CLI against this service set: `spikeservo <args>`.
+  // Runs the operator CLI against this service set: `spikeservo <args>`. The CLI's own waits
+  // (connect, ack, start: 5 s each by default, sized for an operator at an idle machine) are 30 s
+  // here, because the suite shares two cores; a --set in `args` still wins.
   [[nodiscard]] CommandResult cli(const std::string& args, std::chrono::seconds timeout = std::chrono::seconds(120)) const;
   // deploy/up.sh for `services` into this set's run dir, with `args` as for the constructor: starts
   // what is not running (a restart after a kill) and returns once they are connected.
