@@ -12,6 +12,8 @@
 #   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its loss
 #             weights (docs/results.md: it does not stop at the target)
 #
+# SPIKESERVO_SKIP_SETUP_BUILD=1 skips steps 1 and 2 (the test suite sets it; the build must exist).
+#
 # Leaves D/train/ (checkpoints, train_log.jsonl, service logs) and D/eval/ (runs/, frames/,
 # summary.json, summary.md, figures/, report.html). Default D: run/main-<date>-<time>.
 set -euo pipefail
@@ -38,7 +40,7 @@ while [ $# -gt 0 ]; do
              done
              shift ;;
     --run-dir) dir=$2; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
     *) echo "run.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -57,10 +59,18 @@ export SPIKESERVO_ARGS_SNN_INFERENCE="${inference_set[*]} ${SPIKESERVO_ARGS_SNN_
 recipe="DAgger beta $dagger from episode $dagger_from"
 [ "$dagger" = 0 ] && recipe="the paper's Algorithm 1 (behavioural cloning only)"
 
-say "1/6 setup (installs missing Debian packages)"
-bash "$here/setup.sh"
-say "2/6 build"
-bash "$here/build.sh"
+if [ "${SPIKESERVO_SKIP_SETUP_BUILD:-0}" = 1 ]; then
+  # The suite runs this script next to other tests: a build here would relink binaries they run.
+  say "1/6 setup and 2/6 build skipped (SPIKESERVO_SKIP_SETUP_BUILD=1)"
+  for svc in physics camera expert snn_inference snn_learner; do
+    [ -x "$build_dir/bin/spikeservo_$svc" ] || die "$build_dir/bin/spikeservo_$svc is not built (run deploy/build.sh)"
+  done
+else
+  say "1/6 setup (installs missing Debian packages)"
+  bash "$here/setup.sh"
+  say "2/6 build"
+  bash "$here/build.sh"
+fi
 say "3/6 train: $episodes episodes ($mode), $recipe, camera in the loop"
 bash "$here/train.sh" --run-dir "$dir/train" --episodes "$episodes" --dagger "$dagger" -- \
   --set dagger.start_episode="$dagger_from" --set seed="$seed" ${learner_extra[@]+"${learner_extra[@]}"}

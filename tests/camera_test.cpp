@@ -3,6 +3,7 @@
 #include "spikeservo/common/initial_pose.hpp"
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/harness/in_process_harness.hpp"
+#include "spikeservo/testing/service_control.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/test_client.hpp"
 
@@ -132,7 +133,7 @@ TEST_F(CameraServiceTest, AStateWithANonFinitePoseGivesInvalidFeaturesAndTheCame
     }
     for (float v : f.o) EXPECT_TRUE(std::isfinite(v));
   }
-  EXPECT_EQ(kill(services.pid("camera"), 0), 0) << "the camera is still running";
+  EXPECT_TRUE(testing::alive(services.pid("camera"))) << "the camera is still running";
   EXPECT_THAT(services.log("camera"), HasSubstr("non-finite pose"));
 }
 

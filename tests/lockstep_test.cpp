@@ -8,10 +8,12 @@
 #include "spikeservo/dds/wait_set.hpp"
 #include "spikeservo/harness/in_process_harness.hpp"
 #include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/testing/service_control.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/shm_files.hpp"
 #include "spikeservo/testing/test_client.hpp"
 
+#include <algorithm>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -312,7 +314,7 @@ TEST_F(LockstepTest, KillingTheExpertMidEpisodeEngagesTheWatchdogAndReportsMisse
   const int missed = j["missed_deadlines"].get<int>();
   EXPECT_GE(missed, static_cast<int>(kSteps - last_answered - 1));
   EXPECT_EQ(states.back().missed_deadlines, static_cast<std::uint32_t>(missed));
-  EXPECT_EQ(kill(physics_pid, 0), 0) << "physics keeps running";
+  EXPECT_TRUE(testing::alive(physics_pid)) << "physics keeps running";
   EXPECT_THAT(services.log("physics"), HasSubstr("watchdog"));
   // Discovery of a new participant is slow while the dead one's lease runs: allow for it.
   const auto st = services.cli("status --json --set connect_timeout_s=45", 90s);
@@ -347,18 +349,33 @@ TEST_F(LockstepTest, RealtimeWatchdogLevelsAfterHalfASecondAndStopsTheMotorsAfte
   const auto j = parse_line(cli.get());
   EXPECT_EQ(j["status"], "crashed") << "motors off after 2 s: the vehicle falls to the floor";
   EXPECT_THAT(j["reason"].get<std::string>(), HasSubstr("floor"));
-  ASSERT_GT(states.size(), kKillAt + 60U);
+  // Real time: physics holds the last command until 0.5 s of wall time have passed without one,
+  // then levels (watchdog), and stops the motors at 2 s. Under load the kill lands later than the
+  // step the test saw and steps can take longer than a period, so the stages are asserted as
+  // transitions, not at step numbers counted from kKillAt: from the first watchdog step W on,
+  // every step is the watchdog's; motors run from W until a step M, and are off from M on. A
+  // step never runs faster than real time, so the 1.5 s from levelling to motors off is at most
+  // 1.5 s worth of steps.
   const double period = physics_.control_period_s;
-  for (const auto& s : states) {
-    if (s.terminal || s.step <= kKillAt + 1) continue;
-    const double since = (s.step - kKillAt - 1) * period;  // lower bound on time since the last command
-    if (since > 0.5 + 2 * period) {
-      EXPECT_TRUE(s.watchdog_active) << s.step;
-    }
-    if (since > 2.0 + 2 * period) {
-      for (double pwm : s.motor_pwm) EXPECT_EQ(pwm, 0.0) << s.step;
+  std::size_t w = 0;
+  while (w < states.size() && (states[w].step <= kKillAt || !states[w].watchdog_active)) ++w;
+  ASSERT_LT(w, states.size()) << "the watchdog never engaged after the kill";
+  std::size_t m = w;
+  for (std::size_t k = w; k < states.size(); ++k) {
+    if (states[k].terminal) break;
+    EXPECT_TRUE(states[k].watchdog_active) << states[k].step;
+    EXPECT_EQ(states[k].applied_source, CommandSource::None) << states[k].step;
+    const bool off = *std::max_element(states[k].motor_pwm.begin(), states[k].motor_pwm.end()) == 0.0;
+    if (m == w && off) m = k;
+    if (m != w) {
+      EXPECT_TRUE(off) << "motors stay off once stopped, step " << states[k].step;
     }
   }
+  ASSERT_GT(m, w) << "the motors never stopped, or stopped the moment the vehicle levelled";
+  EXPECT_LE(static_cast<double>(states[m].step - states[w].step), (2.0 - 0.5) / period + 2)
+      << "levelled at step " << states[w].step << ", motors off at step " << states[m].step;
+  EXPECT_TRUE(states.back().terminal);
+
   // Paced to the wall clock: the simulated span took about as long in real time.
   const double sim_s = states.back().sim_time_s;
   EXPECT_GT(wall_s, 0.9 * sim_s);
@@ -379,9 +396,7 @@ TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {
   for (const std::string svc : {"expert", "physics"}) ASSERT_EQ(kill(services.pid(svc), SIGTERM), 0);
   for (const std::string svc : {"expert", "physics"}) {
     const pid_t pid = services.pid(svc);
-    const auto deadline = std::chrono::steady_clock::now() + 10s;
-    while (kill(pid, 0) == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(20ms);
-    ASSERT_NE(kill(pid, 0), 0) << svc << " did not exit on SIGTERM";
+    ASSERT_TRUE(testing::wait_gone(pid, 10s)) << svc << " did not exit on SIGTERM";
     EXPECT_THAT(services.log(svc), HasSubstr("shutting down")) << svc;
   }
   // Checked before deploy/down.sh runs its cleanup: the services released everything they own.

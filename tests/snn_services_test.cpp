@@ -169,21 +169,18 @@ TEST(SnnServicesTest, ALearnerKilledMidRunAndResumedEndsWithTheWeightsOfAnUninte
   const auto a = testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(10, 60, full) + args, 120s);
   ASSERT_EQ(a.exit_code, 0) << a.err;
 
-  // Started in the background; killed once 4 episodes are in the log.
-  const auto pid_file = services.run_dir() / "learner.pid";
-  const auto start = testing::run_command((services.env_prefix() + " ") + "sh -c " +
-                                          shell_quote(testing::bin_path("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
-                                                      " >/dev/null 2>&1 & echo $! > " + shell_quote(pid_file.string())));
-  ASSERT_EQ(start.exit_code, 0);
-  pid_t pid = -1;
-  std::ifstream(pid_file) >> pid;
-  ASSERT_GT(pid, 0);
+  // Started in the background (its own process group, killed on every path out of the test);
+  // SIGKILLed once 4 episodes are in the log.
+  testing::BackgroundProcess learner((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") +
+                                         learner_args(10, 60, cut) + args,
+                                     services.run_dir() / "cut.out", services.run_dir() / "cut.err");
   const auto deadline = std::chrono::steady_clock::now() + 60s;
-  while (std::chrono::steady_clock::now() < deadline && testing::read_jsonl(cut / "train_log.jsonl").size() < 4) {
+  while (std::chrono::steady_clock::now() < deadline && learner.running() &&
+         testing::read_jsonl(cut / "train_log.jsonl").size() < 4) {
     std::this_thread::sleep_for(5ms);
   }
-  ASSERT_EQ(kill(pid, SIGKILL), 0);
-  while (kill(pid, 0) == 0) std::this_thread::sleep_for(5ms);
+  ASSERT_TRUE(learner.running()) << learner.err();
+  learner.kill_now();
   ASSERT_LT(testing::read_jsonl(cut / "train_log.jsonl").size(), 10U) << "killed before the end";
 
   const auto b = testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") + learner_args(10, 60, cut) + args +
@@ -270,7 +267,9 @@ TEST(SnnServicesTest, KillingSnnInferenceWhileItFliesEndsTheEpisodeAsSourceLostW
   const auto weights = wdir / "w.safetensors";
   ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 3 --out " + shell_quote(weights.string())).exit_code, 0);
   ServiceSet services({"physics", "camera", "expert", "snn_inference"},
-                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=200 --set lockstep.command_deadline_s=0.02"},
+                      // 0.1 s: before the kill, a source-lost ending needs 25 misses in a row, a 2.5 s stall
+                      // of snn_inference, which a loaded machine does not cause (at 0.02 s, 0.5 s would do).
+                      {{"physics", kPhysicsArgs + " --set lockstep.max_steps_per_s=200 --set lockstep.command_deadline_s=0.1"},
                        {"snn_inference", "--weights " + weights.string()}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   auto client = std::make_unique<TestClient>(services.domain());
@@ -294,7 +293,13 @@ TEST(SnnServicesTest, KillingSnnInferenceWhileItFliesEndsTheEpisodeAsSourceLostW
   EXPECT_EQ(j["status"], "source_lost") << r.out;
   EXPECT_THAT(j["reason"].get<std::string>(), HasSubstr("no command from snn for 25 consecutive steps"));
   ASSERT_GE(states.size(), 30U);
-  EXPECT_LT(states.size(), 150U) << "it ended soon after the kill, not at step 400";
+  // It ended 25 steps after the SNN's last answer (however late the kill landed), not at step 400.
+  std::uint32_t last_answered = 0;
+  for (const auto& s : states) {
+    if (s.applied_source == CommandSource::Snn) last_answered = s.step - 1;
+  }
+  EXPECT_LT(states.back().step, 400U);
+  EXPECT_EQ(states.back().step, last_answered + 1 + 25) << "the SNN's last answer drove step " << last_answered;
   const VehicleState& last = states.back();
   EXPECT_TRUE(last.terminal);
   EXPECT_TRUE(last.watchdog_active);
@@ -494,12 +499,13 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
 }
 
 // deploy/run.sh with `args` on a domain of its own, into a temporary run directory that goes
-// away with it (on a failed assertion too).
+// away with it (on a failed assertion too). It skips setup and build: the suite has built, and a
+// rebuild here would relink binaries that the tests running beside it are executing.
 struct MainJob {
   explicit MainJob(const std::string& args)
       : dir(make_dir()),
         result(testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
-                                        std::to_string(getpid()) + " SPIKESERVO_BUILD_DIR=" +
+                                        std::to_string(getpid()) + " SPIKESERVO_SKIP_SETUP_BUILD=1 SPIKESERVO_BUILD_DIR=" +
                                         shell_quote(ServiceSet::build_dir().string()) + " bash " +
                                         shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) + " " +
                                         args + " --run-dir " + shell_quote(dir.string()),

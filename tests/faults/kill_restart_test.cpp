@@ -30,10 +30,13 @@ using testing::shell_quote;
 
 constexpr std::uint32_t kEpisodes = 8, kSteps = 60;
 const std::vector<std::string> kSet{"physics", "camera", "expert", "snn_inference"};
-// A short deadline, so a dead source is noticed in 25 x 0.1 s; paced so a kill lands mid-episode.
+// A short deadline, so a dead source is noticed in 25 x 0.1 s; paced at 100 steps/s so that a kill
+// the test sends on seeing step 10 lands before step 40 even if the test reads its States 0.3 s
+// late. Nothing here compares trajectories with a reference, so a deadline missed under load
+// changes no assertion.
 const std::map<std::string, std::string> kArgs{
     {"physics", "--set lockstep.await_features=true --set lockstep.command_deadline_s=0.1 "
-                "--set lockstep.max_steps_per_s=200"}};
+                "--set lockstep.max_steps_per_s=100"}};
 
 // Retries enough that a restart of any service fits in them: no planned episode is skipped.
 std::string learner_command(const std::filesystem::path& dir, bool resume) {
@@ -152,10 +155,16 @@ TEST_P(FaultSuiteKill, KillingItMidTrainingAndRestartingItLosesNoCompletedEpisod
 // a message that says where and what to do, leaves the runs it recorded, writes no summary (nor
 // keeps an earlier one); after a restart the same evaluation records those runs again byte for
 // byte and completes.
-constexpr std::uint32_t kEvalSteps = 200;  // 1 s a run at 200 steps/s: the kill lands in pose 2
+constexpr std::uint32_t kEvalSteps = 200;  // 2 s a run at 100 steps/s: the kill lands in pose 2
+// The evaluation's runs are compared byte for byte with a rerun's, so no step may miss its
+// deadline under load: 0.5 s is 2,000 times a lockstep step on an idle machine. A dead source
+// ends its run after 6 misses (3 s).
+const std::map<std::string, std::string> kEvalArgs{
+    {"physics", "--set lockstep.await_features=true --set lockstep.command_deadline_s=0.5 "
+                "--set lockstep.source_lost_after_missed_steps=6 --set lockstep.max_steps_per_s=100"}};
 
 TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproducesTheRecordedRuns) {
-  ServiceSet services(kSet, kArgs);
+  ServiceSet services(kSet, kEvalArgs);
   ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
   TestClient client(services.domain());
   ASSERT_TRUE(client.physics_matched(dds::topics::kState, true, 3)) << "camera, expert, the test";
@@ -192,7 +201,7 @@ TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproduc
 
   EXPECT_EQ(eval.wait(90s), 3) << eval.out() << eval.err();
   // The pose it stopped at is the first without both runs on disk (pose 2, unless this test fell
-  // far behind the 200 steps/s States); no later pose was flown.
+  // far behind the 100 steps/s States); no later pose was flown.
   const auto csv = [&](const std::filesystem::path& dir, std::uint32_t pose, const char* c) {
     return dir / "runs" / fmt::format("pose{:03d}_{}.csv", pose, c);
   };
@@ -213,7 +222,7 @@ TEST(FaultSuite, KillingSnnInferenceMidEvaluationStopsItClearlyAndARerunReproduc
     }
   }
 
-  const auto up = testing::start_services(services, kSet, kArgs);
+  const auto up = testing::start_services(services, kSet, kEvalArgs);
   ASSERT_EQ(up.exit_code, 0) << up.out << up.err;
   EXPECT_THAT(up.out, HasSubstr("started snn_inference"));
   testing::BackgroundProcess rerun(evaluate(again), services.run_dir() / "e2.out", services.run_dir() / "e2.err");

@@ -111,9 +111,12 @@ TEST(FaultSuite, AnExpertRestartedWhilePhysicsRunsRematchesAndTheNextEpisodeIsBi
 }
 
 TEST(FaultSuite, APhysicsRestartedWhileTheOthersRunAppliesTheLatchedSourceSelection) {
-  // Nobody answers as EXTERNAL here: an episode that keeps the selection ends source_lost.
+  // Nobody answers as EXTERNAL here: an episode that keeps the selection ends source_lost. The
+  // deadline is short enough that ten misses cost 2.5 s, and long enough (1,000 times a lockstep
+  // step on an idle machine, docs/benchmarks.md) that the expert's episode at the end misses none
+  // under load.
   const std::map<std::string, std::string> args{
-      {"physics", "--set lockstep.command_deadline_s=0.02 --set lockstep.source_lost_after_missed_steps=10"}};
+      {"physics", "--set lockstep.command_deadline_s=0.25 --set lockstep.source_lost_after_missed_steps=10"}};
   ServiceSet services({"physics", "expert"}, args);
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   TestClient client(services.domain());

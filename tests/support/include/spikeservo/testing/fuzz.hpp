@@ -329,7 +329,8 @@ class HostilePublisher {
 
   // Publishes `n` hostile samples on `topic` (a key of topics()), in batches acknowledged by
   // every matched reader, so that readers see them rather than the writer's history dropping them.
-  // Returns the samples DDS accepted.
+  // Returns the samples DDS accepted, or 0 if no service's reader matched or the readers did not
+  // acknowledge them all: a storm nobody received must not pass for one that was survived.
   std::size_t storm(const std::string& topic, std::size_t n) {
     const auto it = storms_.find(topic);
     if (it == storms_.end()) return 0;
@@ -346,16 +347,16 @@ class HostilePublisher {
   void add(const std::string& name, const dds::Topic<PubSubType>& topic, Fill fill) {
     auto writer = std::make_shared<dds::Writer<PubSubType>>(participant_, topic);
     storms_[name] = [writer, fill](std::size_t n) {
-      writer->wait_for_matched(1, std::chrono::milliseconds(2000));
+      // Waits sized for the suite's shared cores, not for an idle machine.
+      if (!writer->wait_for_matched(1, std::chrono::milliseconds(30000))) return std::size_t{0};
       std::size_t written = 0;
       typename PubSubType::type m;
       for (std::size_t i = 0; i < n; ++i) {
         fill(m);
         written += writer->write(m) ? 1 : 0;
-        if (i % 100 == 99) writer->wait_for_acknowledgments(std::chrono::milliseconds(5000));
+        if (i % 100 == 99) writer->wait_for_acknowledgments(std::chrono::milliseconds(10000));
       }
-      writer->wait_for_acknowledgments(std::chrono::milliseconds(10000));
-      return written;
+      return writer->wait_for_acknowledgments(std::chrono::milliseconds(30000)) ? written : std::size_t{0};
     };
   }
   template <class PubSubType>

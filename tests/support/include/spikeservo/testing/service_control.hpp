@@ -31,7 +31,18 @@ inline CommandResult start_services(const ServiceSet& set, const std::vector<std
   return set.up(services, args, "--timeout 40");
 }
 
-inline bool alive(pid_t pid) { return pid > 0 && kill(pid, 0) == 0; }
+// Running, not just present: a killed service whose parent (up.sh's nohup, now reparented) has
+// not reaped it yet is a zombie that kill(pid, 0) still finds. The state is the field after the
+// parenthesised command name in /proc/<pid>/stat.
+inline bool alive(pid_t pid) {
+  if (pid <= 0 || kill(pid, 0) != 0) return false;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  const std::string line((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const auto close = line.rfind(')');
+  if (close == std::string::npos || close + 2 >= line.size()) return true;  // no /proc: trust kill()
+  const char state = line[close + 2];
+  return state != 'Z' && state != 'X';
+}
 
 // Waits until `pid` (not a child of this process) is gone.
 inline bool wait_gone(pid_t pid, std::chrono::milliseconds timeout = std::chrono::milliseconds(10000)) {

@@ -35,6 +35,10 @@ namespace wire = spikeservo::msg;
 
 class TestClient {
  public:
+  // How long a wait lasts by default: longer than ServiceSet::cli's 30 s, because discovery and the
+  // first samples can take seconds when the suite shares the machine's two cores.
+  static constexpr std::chrono::seconds kPatience{40};
+
   explicit TestClient(int domain, const std::string& ns = {})
       : ns_(ns),
         participant_(options(domain)),
@@ -61,7 +65,7 @@ class TestClient {
   }
   // Publishes weights as the learner would (hostile-input tests send corrupt ones).
   bool publish_weights(const SnnWeightsUpdate& w, int readers = 1) {
-    if (!weights_writer_.wait_for_matched(readers, 10000ms)) return false;
+    if (!weights_writer_.wait_for_matched(readers, kPatience)) return false;
     weights_writer_.write(msgs::to_msg(w));
     return weights_writer_.wait_for_acknowledgments(5000ms);
   }
@@ -71,7 +75,7 @@ class TestClient {
   // symmetric in time).
   template <class PubSubType>
   bool node_matched(const std::string& node, const dds::Topic<PubSubType>& topic, bool writer, std::uint32_t n,
-                    std::chrono::seconds timeout = 10s) {
+                    std::chrono::seconds timeout = kPatience) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     const std::string key =
         qualified_node_name(ns_, node) + "|" + dds::topic_name(topic.spec, ns_) + (writer ? "|w" : "|r");
@@ -88,19 +92,20 @@ class TestClient {
     return false;
   }
   template <class PubSubType>
-  bool physics_matched(const dds::Topic<PubSubType>& topic, bool writer, std::uint32_t n, std::chrono::seconds timeout = 10s) {
+  bool physics_matched(const dds::Topic<PubSubType>& topic, bool writer, std::uint32_t n, std::chrono::seconds timeout = kPatience) {
     return node_matched("physics", topic, writer, n, timeout);
   }
 
   // The test's own writers must have matched physics too before it relies on them.
-  bool writers_matched(std::chrono::seconds timeout = 10s) {
+  bool writers_matched(std::chrono::seconds timeout = kPatience) {
     const auto t = std::chrono::duration_cast<std::chrono::milliseconds>(timeout);
     return commands_.wait_for_matched(1, t) && requests_.wait_for_matched(1, t) && selects_.wait_for_matched(1, t) &&
            states_.wait_for_matched(1, t);
   }
 
-  // Next State, waiting up to `timeout`.
-  std::optional<VehicleState> next_state(std::chrono::milliseconds timeout = 10000ms) {
+  // Next State, waiting up to `timeout`. The default outlasts ServiceSet::cli's 30 s connect wait,
+  // so a loop started next to a CLI episode still sees its first State on a loaded machine.
+  std::optional<VehicleState> next_state(std::chrono::milliseconds timeout = kPatience) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     for (;;) {
       if (states_.take(state_msg_)) return msgs::from_msg(state_msg_);
@@ -109,7 +114,7 @@ class TestClient {
   }
 
   // Next Features sample, waiting up to `timeout`.
-  std::optional<FeatureVector> next_features(std::chrono::milliseconds timeout = 10000ms) {
+  std::optional<FeatureVector> next_features(std::chrono::milliseconds timeout = kPatience) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     wire::Features m;
     for (;;) {
@@ -119,7 +124,7 @@ class TestClient {
   }
   // Publishes a State as if it came from physics (hostile-input tests).
   void publish_state(const VehicleState& s) { state_writer_.write(msgs::to_msg(s)); }
-  bool state_writer_matched(int n, std::chrono::milliseconds t = 10000ms) { return state_writer_.wait_for_matched(n, t); }
+  bool state_writer_matched(int n, std::chrono::milliseconds t = kPatience) { return state_writer_.wait_for_matched(n, t); }
 
   std::optional<EpisodeStatus> finished(std::uint32_t episode_id, std::chrono::seconds timeout = 30s) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
