@@ -46,18 +46,29 @@ done
 command -v openssl >/dev/null || die "openssl is not installed (deploy/setup.sh installs it)"
 [[ "$days" =~ ^[1-9][0-9]*$ ]] || die "--days must be a positive whole number, not '$days'"
 
-# Who may publish what. Every authenticated participant may subscribe to every spikeservo topic
-# (observing is harmless); publishing is granted per identity, and everything else is denied.
+# Who may publish what comes from the topic table (`spikeservo topics --json`: each topic's
+# granted publishers), so that it cannot drift from the code. Every authenticated participant may
+# subscribe to every spikeservo topic (observing is harmless); publishing is granted per identity,
+# and everything else is denied. A worker topic is granted both without a namespace and under
+# any worker namespace (rt/<ns>/spikeservo/...).
+source "$here/../lib.sh"
+spikeservo_bin=$build_dir/bin/spikeservo
+[ -x "$spikeservo_bin" ] || die "$spikeservo_bin is not built: the grants come from its topic table (run deploy/build.sh)"
+topics_json=$("$spikeservo_bin" topics --json --log-level error) || die "$spikeservo_bin topics --json failed"
+declare -A publish=()
+while read -r id pattern; do
+  publish[$id]+=" $pattern"
+done < <(python3 -c '
+import json, sys
+for t in json.loads(sys.argv[1]):
+    patterns = ["rt/" + t["name"]] + (["rt/*/" + t["name"]] if t["scope"] == "worker" else [])
+    for who in t["publishers"]:
+        for p in patterns:
+            print(who, p)
+' "$topics_json")
+[ -n "${publish[physics]:-}" ] || die "the topic table from $spikeservo_bin grants physics nothing"
 t=rt/spikeservo
-declare -A publish=(
-  [physics]="$t/state $t/episode_status $t/node_status"
-  [camera]="$t/features $t/camera_image $t/node_status"
-  [expert]="$t/command $t/node_status"
-  [snn_inference]="$t/command $t/snn_telemetry $t/node_status"
-  [snn_learner]="$t/snn_weights $t/node_status"
-  [cli]="$t/source_select $t/episode_request"
-)
-$learner_requests && publish[snn_learner]+=" $t/episode_request"
+$learner_requests && publish[snn_learner]+=" $t/episode_request rt/*/spikeservo/episode_request"
 $operator_weights && publish[cli]+=" $t/snn_weights"
 granted=(physics camera expert snn_inference snn_learner cli)
 for id in "${extra_identities[@]}"; do
@@ -134,9 +145,9 @@ RULE
       <rtps_protection_kind>NONE</rtps_protection_kind>
       <topic_access_rules>
 HEAD
-  topic_rule "$t/command" ENCRYPT ENCRYPT
-  topic_rule "$t/snn_weights" ENCRYPT ENCRYPT
-  topic_rule "$t/*" SIGN SIGN
+  topic_rule "rt/*spikeservo/command" ENCRYPT ENCRYPT
+  topic_rule "rt/*spikeservo/snn_weights" ENCRYPT ENCRYPT
+  topic_rule "rt/*spikeservo/*" SIGN SIGN
   cat <<TAIL
       </topic_access_rules>
     </domain_rule>
@@ -158,9 +169,9 @@ HEAD
     echo "      <allow_rule>"
     echo "        $domains"
     echo "        <publish><topics>"
-    for topic in ${publish[$id]}; do echo "          <topic>$topic</topic>"; done
+    for topic in ${publish[$id]:-}; do echo "          <topic>$topic</topic>"; done
     echo "        </topics></publish>"
-    echo "        <subscribe><topics><topic>$t/*</topic></topics></subscribe>"
+    echo "        <subscribe><topics><topic>rt/*spikeservo/*</topic></topics></subscribe>"
     echo "      </allow_rule>"
     echo "      <default>DENY</default>"
     echo "    </grant>"
