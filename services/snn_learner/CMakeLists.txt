@@ -5,7 +5,7 @@ spikeservo_library(spikeservo_snn_learner_core
   PUBLIC_DEPS spikeservo_common spikeservo_snn_core nlohmann_json::nlohmann_json)
 
 spikeservo_unit_test(snn_learner_core_test
-  SOURCES test/snn_learner_test.cpp
+  SOURCES test/snn_learner_test.cpp test/training_scheduler_test.cpp
   DEPS spikeservo_snn_learner_core)
 
 spikeservo_benchmark(snn_learner_bench SOURCES bench/snn_learner_bench.cpp DEPS spikeservo_snn_learner_core)
