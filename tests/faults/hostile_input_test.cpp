@@ -170,7 +170,9 @@ class FaultSuiteStorm : public ::testing::Test {
 };
 
 TEST_F(FaultSuiteStorm, ThousandsOfRandomStreamSamplesCrashNothingAndLaterEpisodesAreBitIdentical) {
-  storm_and_compare({"state", "command", "features", "snn_telemetry", "camera_image"});
+  // Not CameraImage: only the evaluator and `spikeservo snapshot` read it, and neither runs here,
+  // so a storm on it would reach nobody (the storm fails when no reader acknowledges).
+  storm_and_compare({"state", "command", "features", "snn_telemetry"});
   const std::string camera = services_.log("camera");
   std::cout << "[fault] camera: " << count(camera, "non-finite pose") << " States flagged non-finite\n";
 }
