@@ -31,10 +31,13 @@ NodeRuntime make_node_runtime(const ServiceOptions& options) {
   rt.participant.name = "spikeservo/" + rt.node;
   rt.participant.identity = node_security_identity(options.node);
   // A service restarted after a SIGKILL must not take over its predecessor's ports (its peers
-  // could stay deaf to it). The short-lived CLI keeps Fast DDS's choice: with fresh ports for it
-  // too, a `spikeservo status` right after the expert was SIGKILLed once found no physics within
-  // 45 s (physics still pushing to the dead expert's ports, which nobody took over).
-  rt.participant.fresh_shm_ports = options.node != "cli";
+  // could stay deaf to it), and neither may the CLI: with Fast DDS's choice, up.sh's readiness
+  // check right after a restart took the dead service's ports and saw no survivor for 40 s. The
+  // CLI takes its fresh id from the top of the range, away from the services'. (With fresh ports
+  // a `spikeservo status` right after a SIGKILL once found no physics within 45 s while physics
+  // still sent to the dead ports; up.sh's readiness check therefore retries with a new CLI.)
+  rt.participant.fresh_shm_ports = true;
+  rt.participant.fresh_from_top = options.node == "cli";
   spdlog::info("starting on DDS domain {} (profile {}{})", rt.participant.domain_id, rt.participant.profile,
                rt.ns.empty() ? std::string() : ", namespace " + rt.ns);
   if (const char* env = std::getenv("SPIKESERVO_EXIT_WITH_PID"); env != nullptr && *env != '\0') {

@@ -72,11 +72,16 @@ void apply_discovery_server_env(fdds::DomainParticipantQos& qos) {
 // peers, still holding those ports from before, then intermittently never delivered to it
 // (measured in the fault suite: a restarted camera got no State, a restarted physics no Command,
 // for minutes). An id whose port files do not exist at all makes the peers open the ports afresh.
-// Among the first free ids one is picked by pid, so two processes starting at once rarely collide.
-int fresh_shm_participant_id(int domain_id) {
+// Among the first free ids one is picked by pid, so two services starting at once rarely
+// collide; the CLI counts from the top (`from_top`), so it never collides with a service. The CLI
+// once kept Fast DDS's choice, and so after a SIGKILL took the dead service's orphaned ports
+// (their files exist, nobody holds them): up.sh's readiness check right after a restart then saw
+// none of the surviving services for 40 s (a stress run of the suite, docs/reliability.md).
+int fresh_shm_participant_id(int domain_id, bool from_top) {
   constexpr int kMaxId = 119;  // 7411 + 250 d + 2 id stays inside domain d's 250 ports
   std::vector<int> free_ids;
-  for (int id = 0; id <= kMaxId && free_ids.size() < 8; ++id) {
+  for (int k = 0; k <= kMaxId && free_ids.size() < 8; ++k) {
+    const int id = from_top ? kMaxId - k : k;
     const int meta_port = 7400 + 250 * domain_id + 10 + 2 * id;
     std::error_code ec;
     const bool used = std::filesystem::exists("/dev/shm/fastrtps_port" + std::to_string(meta_port), ec) ||
@@ -130,7 +135,7 @@ Participant::Participant(const ParticipantOptions& options)
   apply_peers_from_env(qos);
   security_identity_ = apply_security_files(qos, options);
   if (options.fresh_shm_ports && qos.wire_protocol().participant_id < 0 && uses_shared_memory(qos)) {
-    qos.wire_protocol().participant_id = fresh_shm_participant_id(options.domain_id);
+    qos.wire_protocol().participant_id = fresh_shm_participant_id(options.domain_id, options.fresh_from_top);
   }
   participant_ = factory->create_participant(options.domain_id, qos);
   if (participant_ == nullptr) {

@@ -28,8 +28,10 @@ struct ParticipantOptions {
   std::string identity;
   std::filesystem::path security_dir;
   // On shared memory, take a participant id whose ports were never used (participant.cpp says
-  // why). Long-lived services want it; the short-lived CLI does not (spikeservo/dds/node_runtime).
+  // why): services from the lowest such ids, the short-lived CLI from the highest
+  // (spikeservo/dds/node_runtime), so a CLI started next to a starting service never picks its id.
   bool fresh_shm_ports = true;
+  bool fresh_from_top = false;
 };
 
 class Participant {
