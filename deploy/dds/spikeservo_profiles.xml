@@ -306,7 +306,7 @@
       </qos>
     </data_reader>
 
-    <!-- latched: source_select, snn_weights, node_status. Only the current value matters, and a
+    <!-- latched: source_select, node_status, camera_image. Only the current value matters, and a
          node that (re)joins must get it at once (per key for node_status). Room for 256 keys
          (Fast DDS's default is 10): beyond 10 node names every write blocked and then failed, so
          a few stray or hostile names could have hidden the real nodes' status. -->
@@ -338,6 +338,33 @@
           <max_samples_per_instance>1</max_samples_per_instance>
           <allocated_samples>8</allocated_samples>
         </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+
+    <!-- weights: snn_weights. Latched, but the newest 9 versions (one per key-less topic): a
+         plan flies a version up to N <= 8 old, and an snn_inference that joins late gets them all
+         in order. 9 sets of 38 kB each stay in the writer's history. -->
+    <data_writer profile_name="weights_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>9</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="weights_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>9</depth></historyQos>
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

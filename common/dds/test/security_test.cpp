@@ -154,7 +154,7 @@ TEST_F(SecurityTest, AnAuthenticatedIdentityWithoutAGrantToPublishCommandsIsRefu
   // Nor weights (only the learner), even though it may read them.
   EXPECT_THROW((Writer<wire::SnnWeightsPubSubType>(camera, topics::kSnnWeights)),
                std::runtime_error);
-  EXPECT_NO_THROW((Reader<wire::SnnWeightsPubSubType>(camera, topics::kSnnWeights, {}, qos::kLatched)));
+  EXPECT_NO_THROW((Reader<wire::SnnWeightsPubSubType>(camera, topics::kSnnWeights, {}, qos::kWeights)));
   Participant learner(secure("snn_learner"));
   EXPECT_NO_THROW((Writer<wire::SnnWeightsPubSubType>(learner, topics::kSnnWeights)));
 }

@@ -29,7 +29,7 @@ class SnnInferenceNode {
       : shutdown_(*rt.shutdown),
         participant_(rt.participant),
         features_reader_(participant_, dds::topics::kFeatures, rt.ns, dds::qos::kLockstep),
-        weights_reader_(participant_, dds::topics::kSnnWeights, {}, dds::qos::kLatched),
+        weights_reader_(participant_, dds::topics::kSnnWeights, {}, dds::qos::kWeights),
         command_writer_(participant_, dds::topics::kCommand, rt.ns),
         telemetry_writer_(participant_, dds::topics::kSnnTelemetry, rt.ns),
         reporter_(participant_, rt.node),

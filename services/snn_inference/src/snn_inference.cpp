@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <exception>
@@ -75,6 +76,11 @@ OfferResult SnnInference::offer(const SnnWeightsUpdate& u) {
                                                    u.version, withdrawn->version)};
     }
     return {OfferOutcome::Duplicate, fmt::format("ignored SnnWeights version {}: already flying", u.version)};
+  }
+  // A set already kept (a learner re-announcing the versions its next plans are pinned to, or the
+  // weights topic's history replayed): nothing changes, and the newest stays the newest.
+  if (std::any_of(kept_.begin(), kept_.end(), [&](const Kept& k) { return same_set(k.info, u.version, u.crc32); })) {
+    return {OfferOutcome::Duplicate, fmt::format("ignored SnnWeights version {}: already kept", u.version)};
   }
   std::shared_ptr<const snn::SnnModel<float>> model;
   try {

@@ -431,7 +431,16 @@ TEST(SnnInference, ADuplicateOfTheActiveOrPendingWeightsIsIgnored) {
   EXPECT_THAT(v5.message, HasSubstr("replaces pending version 4"));
   inf.begin_episode(2);
   EXPECT_EQ(inf.active()->version, 5U);
-  EXPECT_THAT(inf.offer(v3).message, Not(HasSubstr("ignored"))) << "an older set is not the active one";
+  // An older set announced again (a learner re-announcing what its next plans are pinned to)
+  // is already kept: nothing changes, and the newest stays the newest.
+  const OfferResult older = inf.offer(v3);
+  EXPECT_EQ(older.outcome, OfferOutcome::Duplicate);
+  EXPECT_THAT(older.message, HasSubstr("already kept"));
+  EXPECT_FALSE(inf.pending().has_value());
+  inf.begin_episode(3, 3);
+  EXPECT_EQ(inf.active()->version, 3U) << "still there for an episode pinned to it";
+  inf.begin_episode(4);
+  EXPECT_EQ(inf.active()->version, 5U) << "the newest again for an episode that names none";
 }
 
 TEST(SnnInference, TheActiveWeightsAnnouncedAgainWithdrawAPendingNewerSet) {

@@ -49,9 +49,13 @@ inline constexpr std::string_view kRecorder = "recorder";
 inline constexpr std::string_view kRequest = "request";
 // Episode lifecycle (episode_status): reliable, transient-local, a few recent events.
 inline constexpr std::string_view kEvents = "events";
-// Current values (source_select, snn_weights, node_status, camera_image): reliable,
-// transient-local, depth 1 per key.
+// Current values (source_select, node_status, camera_image): reliable, transient-local, depth 1
+// per key.
 inline constexpr std::string_view kLatched = "latched";
+// SnnWeights: like latched, but the newest 9 versions: with N <= 8 workers a plan flies a version
+// up to N old, and an snn_inference that joins late must still get every version a plan can
+// name (docs/training.md, "Several workers").
+inline constexpr std::string_view kWeights = "weights";
 // Live viewers that only want the newest sample: best effort, depth 1 (a reader profile; it
 // matches the latched and stream writers).
 inline constexpr std::string_view kViewer = "viewer";
@@ -110,8 +114,8 @@ inline constexpr Topic<CameraImagePubSubType> kCameraImage{
     {"spikeservo/camera_image", "spikeservo::msg::CameraImage", Scope::Worker, qos::kLatched,
      {qos::kLatched, qos::kViewer}, {"camera"}}};
 inline constexpr Topic<SnnWeightsPubSubType> kSnnWeights{
-    {"spikeservo/snn_weights", "spikeservo::msg::SnnWeights", Scope::Global, qos::kLatched,
-     {qos::kLatched}, {"snn_learner"}}};
+    {"spikeservo/snn_weights", "spikeservo::msg::SnnWeights", Scope::Global, qos::kWeights,
+     {qos::kWeights}, {"snn_learner"}}};
 inline constexpr Topic<NodeStatusPubSubType> kNodeStatus{
     {"spikeservo/node_status", "spikeservo::msg::NodeStatus", Scope::Global, qos::kLatched,
      {qos::kLatched}, {"physics", "camera", "expert", "snn_inference", "snn_learner"}}};
