@@ -17,7 +17,9 @@ while [ $# -gt 0 ]; do
     *) services+=("$1"); shift ;;
   esac
 done
+all=0
 if [ ${#services[@]} -eq 0 ]; then
+  all=1
   for f in "$run_dir"/*.pid; do [ -e "$f" ] && services+=("$(basename "$f" .pid)"); done
 fi
 
@@ -59,3 +61,10 @@ for f in "$run_dir"/*.shm; do
   left=$(while read -r n; do if [ -e "/dev/shm/$n" ]; then echo "$n"; fi; done < "$f")
   if [ -n "$left" ]; then echo "$left" > "$f"; else rm -f "$f"; fi
 done
+# Worker sets (up.sh --workers) live in run-dir/w<i>: stopped after this directory's own services
+# (the learner), so that the learner stops cleanly rather than seeing its workers vanish.
+if [ $all -eq 1 ]; then
+  for d in "$run_dir"/w[0-9]*/; do
+    if [ -f "$d/domain" ]; then bash "$0" --run-dir "${d%/}" --timeout "$timeout"; fi
+  done
+fi

@@ -3,12 +3,13 @@
 # SNN by imitation of the expert over DDS (camera in the loop), evaluate it against the expert
 # from held-out initial poses, draw the report, stop the services, print the summary.
 #
-#   deploy/run.sh [--quick | --smoke] [--paper] [--episodes N] [--poses N] [--steps N] [--seed S] [--run-dir D]
+#   deploy/run.sh [--quick | --smoke] [--paper] [--episodes N] [--poses N] [--steps N] [--seed S] [--workers N] [--run-dir D]
 #
 #   default   the paper's 1,000-episode curriculum with the project's recipe (DAgger beta 0.5 from
 #             episode 300, the leaky output and loss weights of deploy/config): 50 poses x 600 steps (~15 min)
 #   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
 #   --smoke   4 short episodes, 1 pose of 100 steps: checks the whole chain (CI runs it, < 2 min)
+#   --workers N  train with N worker sets (deploy/train.sh --workers; default WORKERS_DEFAULT)
 #   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its loss
 #             weights (docs/results.md: it does not stop at the target)
 #
@@ -21,6 +22,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 episodes=1000 dagger_from=300 poses=50 steps=600 seed=1 mode=full paper_model=()
 learner_extra=()
 dagger=0.5
+workers=1
 dir=
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -31,6 +33,7 @@ while [ $# -gt 0 ]; do
     --poses) poses=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
+    --workers) workers=$2; shift 2 ;;
     --paper) dagger=0
              # What deploy/config changes from the paper, set back: model keys for the learner,
              # snn_inference and evaluate alike, loss keys for the learner.
@@ -40,7 +43,7 @@ while [ $# -gt 0 ]; do
              done
              shift ;;
     --run-dir) dir=$2; shift 2 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "run.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -72,7 +75,7 @@ else
   bash "$here/build.sh"
 fi
 say "3/6 train: $episodes episodes ($mode), $recipe, camera in the loop"
-bash "$here/train.sh" --run-dir "$dir/train" --episodes "$episodes" --dagger "$dagger" -- \
+bash "$here/train.sh" --run-dir "$dir/train" --episodes "$episodes" --dagger "$dagger" --workers "$workers" -- \
   --set dagger.start_episode="$dagger_from" --set seed="$seed" ${learner_extra[@]+"${learner_extra[@]}"}
 say "4/6 start physics, camera, expert and snn_inference flying the trained weights"
 trap 'bash "$here/down.sh" --run-dir "$dir/eval" >/dev/null 2>&1 || true' EXIT

@@ -5,7 +5,10 @@
 # end, on failure and on Ctrl-C. Leaves D/checkpoints/latest.safetensors (the trained weights,
 # for snn_inference --weights) and D/train_log.jsonl (one line per episode).
 #
-#   deploy/train.sh [--episodes N] [--dagger BETA] [--run-dir D] [--resume] [-- LEARNER_ARGS...]
+#   deploy/train.sh [--episodes N] [--dagger BETA] [--workers N] [--run-dir D] [--resume] [-- LEARNER_ARGS...]
+#
+# --workers N: N worker sets (physics, camera, expert, snn_inference in namespaces w1..wN, logs
+# in D/w1..D/wN) feed the one learner; results depend on N, not on timing (docs/training.md).
 #
 # Default run dir: run/train. Killed or stopped, `deploy/train.sh --resume --run-dir D` continues
 # from the last checkpoint. The DDS domain is $SPIKESERVO_DOMAIN (default 0).
@@ -14,18 +17,22 @@ here=$(cd "$(dirname "$0")" && pwd)
 source "$here/lib.sh"
 
 learner_args=()
+workers=1
 train_dir=$root/run/train
 while [ $# -gt 0 ]; do
   case "$1" in
     --episodes) learner_args+=(--episodes "$2"); shift 2 ;;
     --dagger) learner_args+=(--dagger "$2"); shift 2 ;;
+    --workers) workers=${2:-}; shift 2 ;;
     --run-dir) train_dir=$2; shift 2 ;;
     --resume) learner_args+=(--resume); shift ;;
     --) shift; learner_args+=("$@"); break ;;
-    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) die "unknown option $1 (see --help)" ;;
   esac
 done
+[[ "$workers" =~ ^[1-8]$ ]] || die "--workers takes a count from 1 to 8, not '$workers'"
+learner_args+=(--workers "$workers")
 for svc in "${all_services[@]}"; do
   [ -x "$build_dir/bin/spikeservo_$svc" ] || die "$build_dir/bin/spikeservo_$svc is not built (run deploy/build.sh)"
 done
@@ -47,7 +54,7 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 
 SPIKESERVO_ARGS_PHYSICS="--set lockstep.await_features=true ${SPIKESERVO_ARGS_PHYSICS:-}" \
-  bash "$here/up.sh" --run-dir "$train_dir" physics camera expert snn_inference
+  bash "$here/up.sh" --run-dir "$train_dir" --workers "$workers" physics camera expert snn_inference
 
 say "training (log: $train_dir/snn_learner.log)"
 t0=$(date +%s)

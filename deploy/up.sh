@@ -6,6 +6,10 @@
 #   deploy/up.sh fly-expert             physics, camera, expert; the expert selected
 #   deploy/up.sh fly-snn --weights W    physics, camera, expert, snn_inference flying W; the SNN selected
 #
+#   deploy/up.sh --workers N ...        N worker sets (N = 1..8): each service but snn_learner once per
+#                                       worker, in namespace w1..wN, logs and pid files in D/w1..D/wN;
+#                                       SPIKESERVO_PLACE_W<i>=NETNS places worker i's services (with
+#                                       --hosts: whole workers on hosts). N = 1 is the set without one.
 #   deploy/up.sh --hosts FILE ...       multi-host: profile, placement and peers or discovery server
 #                                       from FILE (e.g. deploy/multihost/netns-3-hosts-secure.env;
 #                                       docs/deployment.md)
@@ -23,6 +27,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib.sh"
 
 timeout=20
+workers=1
 services=()
 profile=
 weights=
@@ -31,10 +36,11 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --run-dir) run_dir=$2; shift 2 ;;
     --timeout) timeout=$2; shift 2 ;;
+    --workers) [ $# -ge 2 ] || die "--workers needs a count (1 to 8)"; workers=$2; shift 2 ;;
     --weights) weights=$2; shift 2 ;;
     --hosts) [ -f "$2" ] || die "no hosts file $2"
              hosts_file=$2; set -a; source "$2"; set +a; shift 2 ;;
-    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     -*) die "unknown option $1" ;;
     train|fly-expert|fly-snn) profile=$1; shift ;;
     *) is_service "$1" || die "unknown service or profile '$1' (services: ${all_services[*]} ${extra_services[*]}; profiles: train fly-expert fly-snn)"
@@ -55,8 +61,43 @@ case "$profile" in
 esac
 [ ${#services[@]} -gt 0 ] || services=(physics expert camera)
 # A discovery server placed on a namespace host is part of the set, and starts first.
-if [ -n "${SPIKESERVO_PLACE_DISCOVERY:-}" ] && [[ " ${services[*]} " != *" discovery "* ]]; then
+if [ -n "${SPIKESERVO_PLACE_DISCOVERY:-}" ] && [ -z "${SPIKESERVO_UP_WORKER:-}" ] && [[ " ${services[*]} " != *" discovery "* ]]; then
   services=(discovery "${services[@]}")
+fi
+[[ "$workers" =~ ^[1-8]$ ]] || die "--workers takes a count from 1 to 8, not '$workers'"
+# Inside a worker (the recursion below): its placement wins over any per-service line of a hosts
+# file, which was sourced again while parsing the options.
+if [ -n "${SPIKESERVO_UP_WORKER_PLACE:-}" ]; then
+  for svc in "${services[@]}" cli; do
+    export "SPIKESERVO_PLACE_$(echo "$svc" | tr '[:lower:]' '[:upper:]')=$SPIKESERVO_UP_WORKER_PLACE"
+  done
+fi
+if [ "$workers" -gt 1 ]; then
+  [ -z "${SPIKESERVO_NAMESPACE:-}" ] || die "--workers names the namespaces itself (w1..w$workers); unset SPIKESERVO_NAMESPACE"
+  case "$profile" in
+    fly-expert|fly-snn) die "--workers goes with the train profile or a list of services, not $profile (it selects a source in one set)" ;;
+  esac
+  # The learner drives the N workers.
+  export SPIKESERVO_ARGS_SNN_LEARNER="--workers $workers ${SPIKESERVO_ARGS_SNN_LEARNER:-}"
+  # Each worker is this script again in its namespace and run directory, with its placement; the
+  # discovery server (first) and the learner (last) run once, here.
+  worker_services=() learner=()
+  for svc in "${services[@]}"; do
+    case "$svc" in discovery) ;; snn_learner) learner=(snn_learner) ;; *) worker_services+=("$svc") ;; esac
+  done
+  [ ${#worker_services[@]} -gt 0 ] || die "--workers $workers needs a worker service to start (physics, camera, expert, snn_inference)"
+  mkdir -p "$run_dir"
+  if [[ " ${services[*]} " == *" discovery "* ]]; then
+    bash "$0" --run-dir "$run_dir" --timeout "$timeout" ${hosts_file:+--hosts "$hosts_file"} discovery
+  fi
+  for i in $(seq 1 "$workers"); do
+    place_var="SPIKESERVO_PLACE_W$i"
+    say "worker w$i"
+    SPIKESERVO_UP_WORKER_PLACE=${!place_var:-} SPIKESERVO_NAMESPACE="w$i" SPIKESERVO_UP_WORKER=1 \
+      bash "$0" --run-dir "$run_dir/w$i" --timeout "$timeout" ${hosts_file:+--hosts "$hosts_file"} "${worker_services[@]}"
+  done
+  [ ${#learner[@]} -eq 0 ] && exit 0
+  services=("${learner[@]}")
 fi
 export SPIKESERVO_RUN_DIR=$run_dir
 mkdir -p "$run_dir"
@@ -118,7 +159,10 @@ for svc in "${services[@]}"; do
   say "started $svc (pid $!, log $run_dir/$svc.log${host_prefix[*]:+, netns ${host_prefix[3]}})"
 done
 
-wanted=$(IFS=,; echo "${reported[*]}")
+# Nodes report "<namespace>/<service>" inside a worker's namespace.
+qualified=()
+for svc in "${reported[@]}"; do qualified+=("${SPIKESERVO_NAMESPACE:+$SPIKESERVO_NAMESPACE/}$svc"); done
+wanted=$(IFS=,; echo "${qualified[*]}")
 # The readiness check authenticates too. A host that is not the operator's has no certificate for
 # `cli` (docs/deployment.md); it checks under the identity of a service it runs: status only reads.
 ready_check() {
@@ -128,8 +172,24 @@ ready_check() {
     cli "$@"
   fi
 }
+# In attempts of at most 15 s, each a new CLI participant: one that starts while the survivors of
+# a SIGKILLed service still send to its dead ports (for the 5 s lease) can miss them for good.
 connected=1
-[ -z "$wanted" ] || ready_check status --wait "$wanted" --timeout "$timeout" --quiet --log-level error || connected=0
+if [ -n "$wanted" ]; then
+  ready_deadline=$(( $(date +%s) + timeout ))
+  connected=0
+  while [ $connected -eq 0 ]; do
+    left=$(( ready_deadline - $(date +%s) ))
+    [ "$left" -gt 0 ] || break
+    attempt=$(( left < 15 ? left : 15 ))
+    # The last attempt's complaint (what is not connected) is shown if none succeeds.
+    if ready_check status --wait "$wanted" --timeout "$attempt" --quiet --log-level error 2>"$run_dir/.ready.err"; then
+      connected=1
+    fi
+  done
+  [ $connected -eq 1 ] || cat "$run_dir/.ready.err" >&2
+  rm -f "$run_dir/.ready.err"
+fi
 # Connected or not, the set's shared memory is recorded for down.sh (docs/architecture.md).
 for svc in "${services[@]}"; do record_shm "$svc"; done
 if [ $connected -eq 0 ]; then

@@ -357,7 +357,8 @@ TEST(SnnServicesTest, ALearnerWithoutPhysicsFailsClearlyAfterItsConnectTimeout) 
                                           shell_quote(dir.string()),
                                       30s);
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err + r.out, HasSubstr("no physics (EpisodeRequest reader) on DDS domain " + std::to_string(lease.id())));
+  EXPECT_THAT(r.err + r.out, HasSubstr("no worker found on DDS domain " + std::to_string(lease.id())));
+  EXPECT_THAT(r.err + r.out, HasSubstr("the default namespace: no physics (EpisodeRequest reader)"));
   std::filesystem::remove_all(dir);
 }
 

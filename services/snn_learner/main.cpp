@@ -11,6 +11,9 @@ int main(int argc, char** argv) {
                                              "$SPIKESERVO_RUN_DIR, ./run)");
     app.add_option("--episodes", run.episodes, "episodes to train (default: config episodes, 1000)");
     app.add_option("--dagger", run.dagger_beta, "probability that the SNN flies (DAgger beta), 0..1");
+    app.add_option("--workers", run.workers,
+                   "worker sets to drive (namespaces w1..wN; 1 = the learner's own namespace, none by default)")
+        ->check(CLI::Range(1U, spikeservo::learner::kMaxWorkers));
     CLI11_PARSE(app, argc, argv);
     return spikeservo::learner::run_learner_node(options, run);
   });

@@ -1,6 +1,8 @@
 #include "snn_learner_node.hpp"
 
 #include "spikeservo/common/duration.hpp"
+#include "spikeservo/common/episode_progress.hpp"
+#include "spikeservo/common/worker_namespace.hpp"
 #include "spikeservo/common/episode_ids.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
@@ -19,12 +21,14 @@
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <stdexcept>
 #include <vector>
 
@@ -36,62 +40,95 @@ using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
 
+// One worker set's endpoints, in its namespace, and the attempt it is flying.
+struct WorkerLink {
+  WorkerLink(dds::Participant& p, std::string namespace_name)
+      : ns(std::move(namespace_name)),
+        features(p, dds::topics::kFeatures, ns, dds::qos::kRecorder),
+        commands(p, dds::topics::kCommand, ns, dds::qos::kRecorder),
+        status(p, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents),
+        requests(p, dds::topics::kEpisodeRequest, ns) {}
+
+  [[nodiscard]] std::string name() const { return ns.empty() ? std::string("the default namespace") : ns; }
+
+  std::string ns;
+  dds::Reader<wire::FeaturesPubSubType> features;
+  dds::Reader<wire::CommandPubSubType> commands;
+  dds::Reader<wire::EpisodeStatusPubSubType> status;
+  dds::Writer<wire::EpisodeRequestPubSubType> requests;
+  EpisodeProgress progress;
+  std::optional<Attempt> attempt;  // in flight
+  bool up = false;                 // connected and given plans
+  Clock::time_point down_since{};  // when it went down (or the run began)
+  Clock::time_point ready_since{};  // since when ready() has held while down (none: epoch)
+};
+
 class LearnerNode {
  public:
   LearnerNode(dds::NodeRuntime& rt, SnnLearner& learner)
       : shutdown_(*rt.shutdown),
         learner_(learner),
         participant_(rt.participant),
-        features_reader_(participant_, dds::topics::kFeatures, rt.ns, dds::qos::kRecorder),
-        command_reader_(participant_, dds::topics::kCommand, rt.ns, dds::qos::kRecorder),
-        status_reader_(participant_, dds::topics::kEpisodeStatus, rt.ns, dds::qos::kEvents),
-        request_writer_(participant_, dds::topics::kEpisodeRequest, rt.ns),
         weights_writer_(participant_, dds::topics::kSnnWeights),
         reporter_(participant_, rt.node),
-        recorder_(learner.config().curriculum.end_steps),
         tty_(isatty(STDOUT_FILENO) == 1) {
-    for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
-             &features_reader_, &command_reader_, &status_reader_, &request_writer_, &weights_writer_}) {
-      reporter_.track(*e);
+    const std::uint32_t n = learner.config().workers;
+    // One worker: the namespace the learner runs in (none by default, as before workers).
+    for (std::uint32_t i = 0; i < n; ++i) {
+      workers_.push_back(std::make_unique<WorkerLink>(participant_, n == 1 ? rt.ns : worker_namespace(i, n)));
     }
-    ws_.attach(features_reader_.data_condition())
-        .attach(command_reader_.data_condition())
-        .attach(status_reader_.data_condition())
-        .attach(shutdown_.guard());
+    reporter_.track(weights_writer_);
+    for (auto& w : workers_) {
+      for (const dds::EndpointInfo* e :
+           std::initializer_list<const dds::EndpointInfo*>{&w->features, &w->commands, &w->status, &w->requests}) {
+        reporter_.track(*e);
+      }
+      ws_.attach(w->features.data_condition()).attach(w->commands.data_condition()).attach(w->status.data_condition());
+    }
+    ws_.attach(shutdown_.guard());
   }
 
   int run() {
     reporter_.set_state(dds::NodeState::Starting);
     reporter_.refuse_duplicate();  // one learner per domain
     if (!connect()) return shutdown_.requested() ? 0 : 1;
-    publish_weights(learner_.announce());
+    announce();
     const auto& cfg = learner_.config();
     const std::uint32_t first = learner_.episodes_handled();
     double steps_left = 0;
     for (std::uint32_t i = first; i < cfg.episodes; ++i) steps_left += curriculum_steps(cfg.curriculum, i, cfg.episodes);
-    Progress progress{first, cfg.episodes, 0, steps_left, 0};
-    const auto t0 = Clock::now();
+    progress_ = Progress{first, cfg.episodes, 0, steps_left, 0};
+    t0_ = Clock::now();
     reporter_.set_state(dds::NodeState::Running);
 
     while (!learner_.done() && !shutdown_.requested()) {
-      const EpisodePlan& plan = learner_.plan();
-      const std::uint32_t steps = plan.num_steps;
-      const std::uint32_t id = ids_.next();
-      const std::optional<EpisodeStatus> status = fly(plan, id);
-      if (shutdown_.requested()) break;
-      const Verdict v = learner_.finish_attempt(status, recorder_, id);
-      if (v == Verdict::Retry) continue;
-      // The checkpoint goes first: if the learner dies between the two, the resumed run
-      // re-announces the version the checkpoint names, and snn_inference withdraws any newer one.
-      std::optional<SnnWeightsUpdate> weights;
-      if (learner_.publish_due()) weights = learner_.publish();
-      if (learner_.checkpoint_due()) learner_.checkpoint();
-      if (weights) publish_weights(*weights);
-      progress.done = learner_.episodes_handled();
-      progress.steps_done += steps;
-      progress.steps_left -= steps;
-      progress.elapsed_s = std::chrono::duration<double>(Clock::now() - t0).count();
-      show(progress);
+      for (auto& w : workers_) {
+        if (w->up && !w->progress.busy()) {
+          const auto a = learner_.next_assignment();
+          if (!a) break;
+          start(*w, *a);
+        }
+      }
+      auto until = Clock::now() + dds::NodeStatusReporter::kPeriod;
+      for (const auto& w : workers_) {
+        if (w->progress.busy()) until = std::min(until, w->progress.deadline());
+      }
+      ws_.wait_until(until);
+      const auto now = Clock::now();
+      for (auto& w : workers_) poll(*w, now);
+      // With no worker up, wait as long as at the start for one to come back (a restarted service).
+      const bool none_up = std::none_of(workers_.begin(), workers_.end(), [](const auto& w) { return w->up; });
+      if (!none_up) none_up_since_.reset();
+      if (none_up && !none_up_since_) none_up_since_ = now;
+      if (none_up && !shutdown_.requested() &&
+          now - *none_up_since_ > seconds_to_ms(learner_.config().connect_timeout_s)) {
+        throw std::runtime_error(fmt::format("no worker left ({}: {}); the last checkpoint is in {} (continue with "
+                                             "--resume)",
+                                             last_failure_.first, last_failure_.second,
+                                             learner_.checkpoint_dir().string()));
+      }
+      train_ready();
+      reporter_.publish_if_due();
     }
     if (tty_) std::fputc('\n', stdout);
     std::fflush(stdout);
@@ -103,122 +140,201 @@ class LearnerNode {
       return 0;
     }
     spdlog::info("trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}", learner_.trainer().episodes(),
-                 learner_.dropped_attempts(), progress.elapsed_s, (learner_.checkpoint_dir() / "latest.safetensors").string());
+                 learner_.dropped_attempts(), progress_.elapsed_s,
+                 (learner_.checkpoint_dir() / "latest.safetensors").string());
     return 0;
   }
 
  private:
-  // Physics takes the requests, the camera and the expert supply the samples.
-  bool connect() {
-    const auto timeout = seconds_to_ms(learner_.config().connect_timeout_s);
-    const auto deadline = Clock::now() + timeout;
-    struct Need {
-      const char* what;
-      std::function<bool()> ok;
-    };
-    const Need needs[] = {{"physics (EpisodeRequest reader)", [&] { return request_writer_.matched_count() > 0; }},
-                          {"physics (EpisodeStatus writer)", [&] { return status_reader_.matched_count() > 0; }},
-                          {"the camera (Features writer)", [&] { return features_reader_.matched_count() > 0; }}};
-    std::vector<Need> all(std::begin(needs), std::end(needs));
+  // What a worker still lacks before it can fly (nullopt: nothing). Physics takes its requests,
+  // its camera and expert supply the samples.
+  [[nodiscard]] std::optional<std::string> lacking(const WorkerLink& w) const {
+    if (w.requests.matched_count() == 0) return "no physics (EpisodeRequest reader)";
+    if (w.status.matched_count() == 0) return "no physics (EpisodeStatus writer)";
+    if (w.features.matched_count() == 0) return "no camera (Features writer)";
     // Every step needs the expert's command (the target), so its writer must be matched, not just
     // any Command writer: with snn_inference's matched first, the first request could go out
     // before the expert even knows this learner. Whose writer matched cannot be seen
-    // (Fast DDS 2.9 has no get_matched_publication_data), so they are counted: with snn_inference
-    // on the domain (its weights reader matched, as with DAgger, where it must be), one more.
-    const bool dagger = learner_.config().dagger.beta > 0.0;
-    all.push_back({"Command writer of the expert (with snn_inference there: a second one)", [&] {
-                     return command_reader_.matched_count() >= (weights_writer_.matched_count() > 0 ? 2 : 1);
-                   }});
+    // (Fast DDS 2.9 has no get_matched_publication_data), so they are counted: with
+    // snn_inference on the domain (its weights reader matched), one more in every worker.
+    if (w.commands.matched_count() < (weights_writer_.matched_count() > 0 ? 2 : 1)) {
+      return "no Command writer of the expert (with snn_inference there: a second one)";
+    }
     // With DAgger the SNN flies from the first planned episode on: snn_inference must have the
     // announced weights before that episode's request, so it has to be matched first.
-    if (dagger) {
-      all.push_back({"snn_inference (SnnWeights reader; needed for DAgger)",
-                     [&] { return weights_writer_.matched_count() > 0; }});
+    if (learner_.config().dagger.beta > 0.0 && weights_writer_.matched_count() == 0) {
+      return "no snn_inference (SnnWeights reader; needed for DAgger)";
     }
-    const auto ready = [&] { return std::all_of(all.begin(), all.end(), [](const Need& n) { return n.ok(); }); };
+    return std::nullopt;
+  }
+  [[nodiscard]] bool ready(const WorkerLink& w) const { return !lacking(w); }
+
+  // Waits up to connect_timeout_s for every worker; starts with those that are there (once their
+  // matches have settled), or keeps waiting while none is.
+  bool connect() {
+    const auto deadline = Clock::now() + seconds_to_ms(learner_.config().connect_timeout_s);
+    const auto all_ready = [&] {
+      return std::all_of(workers_.begin(), workers_.end(), [&](const auto& w) { return ready(*w); });
+    };
+    std::vector<std::string> present, missing;
     do {
-      for (const Need& n : all) {
-        while (!n.ok()) {
-          if (shutdown_.requested()) return false;
-          if (Clock::now() >= deadline) {
-            spdlog::error("no {} on DDS domain {} within {:.0f} s: start physics, camera, expert (and snn_inference for "
-                          "DAgger) first, e.g. with deploy/train.sh",
-                          n.what, participant_.domain_id(), learner_.config().connect_timeout_s);
-            return false;
-          }
-          reporter_.publish_if_due();
-          ws_.wait(50ms);
-          drain();
+      while (!all_ready() && Clock::now() < deadline) {
+        if (shutdown_.requested()) return false;
+        reporter_.publish_if_due();
+        ws_.wait_until(std::min(deadline, Clock::now() + 50ms));
+        for (auto& w : workers_) discard(*w);
+      }
+      present.clear();
+      missing.clear();
+      for (auto& w : workers_) {
+        if (ready(*w)) {
+          dds::wait_for_settled_matches({&w->requests, &w->status, &w->features, &w->commands, &weights_writer_},
+                                        dds::kMatchSettle, dds::kMatchSettleLimit, [&] {
+                                          reporter_.publish_if_due();
+                                          return !shutdown_.requested();
+                                        });
+        }
+        const auto lack = lacking(*w);
+        w->up = !lack;  // a peer that went during the settle is waited for again
+        w->down_since = Clock::now();
+        if (lack) {
+          missing.push_back(fmt::format("{}: {}", w->name(), *lack));
+        } else {
+          present.push_back(w->name());
         }
       }
-      dds::wait_for_settled_matches({&request_writer_, &status_reader_, &features_reader_, &command_reader_, &weights_writer_},
-                                    dds::kMatchSettle, dds::kMatchSettleLimit, [&] {
-                                      reporter_.publish_if_due();
-                                      return !shutdown_.requested();
-                                    });
-    } while (!shutdown_.requested() && !ready());  // a peer that went during the settle is waited for again
-    return !shutdown_.requested();
+      if (shutdown_.requested()) return false;
+    } while (present.empty() && Clock::now() < deadline);
+    if (present.empty()) {
+      spdlog::error("no worker found on DDS domain {} within {:.0f} s ({}): start physics, camera, expert (and "
+                    "snn_inference for DAgger) first, e.g. with deploy/train.sh",
+                    participant_.domain_id(), learner_.config().connect_timeout_s, fmt::join(missing, "; "));
+      return false;
+    }
+    if (!missing.empty()) {
+      spdlog::warn("training with {} of {} workers ({} did not connect within {:.0f} s; used once they do); the "
+                   "results depend on the {} configured, not on how many fly",
+                   present.size(), workers_.size(), fmt::join(missing, ", "), learner_.config().connect_timeout_s,
+                   workers_.size());
+    }
+    return true;
   }
 
-  // Requests one attempt and collects its samples until physics reports the end and every step
-  // is in (or the grace period runs out). nullopt: no FINISHED arrived.
-  std::optional<EpisodeStatus> fly(const EpisodePlan& plan, std::uint32_t id) {
-    drain();  // leftovers of an earlier attempt must not count for this one
-    recorder_.begin(id, plan.num_steps);
-    current_id_ = id;
-    finished_.reset();
-    started_ = false;
-    if (request_writer_.matched_count() == 0) {
-      throw std::runtime_error("physics is gone (no EpisodeRequest reader matched); the last checkpoint is in " +
-                               learner_.checkpoint_dir().string() + " (continue with --resume)");
+  // The weights every plan can still be pinned to, oldest first (after a resume snn_inference may
+  // have none of them), then the newest, which the topic keeps latched.
+  void announce() {
+    const SnnWeightsUpdate newest = learner_.announce();
+    for (const std::uint32_t v : learner_.pinnable_versions()) {
+      if (v != newest.version) publish_weights(learner_.published(v));
     }
-    if (!request_writer_.write(msgs::to_msg(plan.request(id))) || !request_writer_.wait_for_acknowledgments(5s)) {
-      spdlog::warn("episode {}: physics did not acknowledge the request", id);
-    }
-    reporter_.set_progress(id, 0);
-    // Physics that does not even start the episode is not a bad episode but a broken set: stop,
-    // rather than skip every remaining plan one timeout at a time.
-    const auto start_deadline = Clock::now() + kStartTimeout;
-    while (!started_ && !finished_ && !shutdown_.requested() && Clock::now() < start_deadline) {
-      ws_.wait_until(std::min(start_deadline, Clock::now() + dds::NodeStatusReporter::kPeriod));
-      drain();
-      reporter_.publish_if_due();
-    }
-    if (shutdown_.requested()) return std::nullopt;
-    if (!started_ && !finished_) {
-      throw std::runtime_error(fmt::format("physics did not start episode {} within {} s; the last checkpoint is in {} "
-                                           "(continue with --resume)",
-                                           id, kStartTimeout.count(), learner_.checkpoint_dir().string()));
+    publish_weights(newest);
+  }
+
+  void start(WorkerLink& w, const Assignment& a) {
+    discard(w);  // leftovers of an earlier attempt must not count for this one
+    const EpisodePlan& plan = learner_.plan_at(a.index);
+    Attempt at;
+    at.index = a.index;
+    at.episode_id = ids_.next();
+    at.weights_version = a.weights_version;
+    at.worker = w.ns;
+    at.recorder = EpisodeRecorder(learner_.config().curriculum.end_steps);
+    at.recorder.begin(at.episode_id, plan.num_steps);
+    EpisodeRequest r = plan.request(at.episode_id);
+    r.snn_weights_version = a.weights_version;
+    if (!w.requests.write(msgs::to_msg(r)) || !w.requests.wait_for_acknowledgments(5s)) {
+      spdlog::warn("episode {} ({}): physics did not acknowledge the request", at.episode_id, w.name());
     }
     const double timeout_s = learner_.config().episode_timeout_s > 0 ? learner_.config().episode_timeout_s
                                                                      : 10.0 + 0.5 * plan.num_steps;
-    const auto deadline = Clock::now() + seconds_to_ms(timeout_s);
-    while (!finished_ && !shutdown_.requested() && Clock::now() < deadline) {
-      ws_.wait_until(std::min(deadline, Clock::now() + dds::NodeStatusReporter::kPeriod));
-      drain();
-      reporter_.publish_if_due();
-    }
-    if (!finished_) return std::nullopt;
-    const auto grace = Clock::now() + seconds_to_ms(learner_.config().sample_grace_s);
-    while (!recorder_.complete(finished_->steps_completed) && !shutdown_.requested() && Clock::now() < grace) {
-      ws_.wait_until(grace);
-      drain();
-    }
-    return finished_;
+    w.progress.begin(at.episode_id, Clock::now(),
+                     {kStartTimeout, seconds_to_ms(timeout_s), seconds_to_ms(learner_.config().sample_grace_s)});
+    reporter_.set_progress(at.episode_id, 0);
+    w.attempt = std::move(at);
   }
 
-  void drain() {
-    while (features_reader_.take(features_msg_)) recorder_.add_features(msgs::from_msg(features_msg_));
-    while (command_reader_.take(command_msg_)) {
-      if (const auto c = msgs::from_msg(command_msg_)) recorder_.add_command(*c);
+  void poll(WorkerLink& w, Clock::time_point now) {
+    drain(w, now);
+    if (!w.up) {
+      // Back once every peer it needs has been matched for kMatchSettle, and not before a lease
+      // (5 s) has passed since it failed: by then a dead peer is unmatched, and a restarted one
+      // is the one matched.
+      if (!ready(w)) {
+        w.ready_since = {};
+        return;
+      }
+      if (w.ready_since == Clock::time_point{}) w.ready_since = now;
+      if (now - w.ready_since < dds::kMatchSettle || now - w.down_since < kRejoinAfter) return;
+      w.up = true;
+      spdlog::info("worker {} is there: it flies from its next episode", w.name());
+      return;
     }
-    wire::EpisodeStatus m;
-    while (status_reader_.take(m)) {
-      const auto s = msgs::from_msg(m);
-      if (s && s->episode_id == current_id_ && s->event == EpisodeEvent::Started) started_ = true;
-      if (s && s->episode_id == current_id_ && s->event == EpisodeEvent::Finished) finished_ = s;
+    if (!ready(w)) return fail(w, w.requests.matched_count() == 0 ? "its physics is gone" : "a service of it is gone");
+    if (!w.attempt) return;
+    const auto& finished = w.progress.finished();
+    w.progress.update(now, finished && w.attempt->recorder.complete(finished->steps_completed));
+    if (!w.progress.done()) return;
+    if (w.progress.ending() == EpisodeProgress::Ending::NotStarted) {
+      return fail(w, fmt::format("physics did not start episode {} within {} s", w.attempt->episode_id,
+                                 std::chrono::duration_cast<std::chrono::seconds>(kStartTimeout).count()));
+    }
+    w.attempt->status = finished;  // nullopt when Lost: the learner re-runs the plan
+    learner_.attempt_finished(std::move(*w.attempt));
+    w.attempt.reset();
+    w.progress.reset();
+  }
+
+  // The worker cannot go on: its plan runs again on another (not counted as an attempt). Without
+  // any worker left the run stops, resumable.
+  void fail(WorkerLink& w, const std::string& why) {
+    if (w.attempt) {
+      spdlog::warn("worker {} failed during episode {} (index {}): {}; the plan runs again", w.name(),
+                   w.attempt->episode_id, w.attempt->index, why);
+      learner_.attempt_lost(w.attempt->index);
+    } else {
+      spdlog::warn("worker {} is gone: {}", w.name(), why);
+    }
+    w.attempt.reset();
+    w.progress.reset();
+    w.up = false;
+    w.down_since = Clock::now();
+    w.ready_since = {};
+    last_failure_ = {w.name(), why};
+  }
+
+  // Trains whatever is next in episode order; publishes and checkpoints as due.
+  void train_ready() {
+    while (const auto v = learner_.judge_next()) {
+      if (*v == Verdict::Retry) continue;
+      // The checkpoint goes first: if the learner dies between the two, the resumed run
+      // re-announces the version the checkpoint names, and snn_inference withdraws any newer one.
+      std::optional<SnnWeightsUpdate> weights;
+      if (learner_.publish_due()) weights = learner_.publish();
+      if (learner_.checkpoint_due()) learner_.checkpoint();
+      if (weights) publish_weights(*weights);
+      const std::uint32_t steps = learner_.last_record().num_steps;
+      progress_.done = learner_.episodes_handled();
+      progress_.steps_done += steps;
+      progress_.steps_left -= steps;
+      progress_.elapsed_s = std::chrono::duration<double>(Clock::now() - t0_).count();
+      show(progress_);
     }
   }
+
+  void drain(WorkerLink& w, Clock::time_point now) {
+    EpisodeRecorder* r = w.attempt ? &w.attempt->recorder : nullptr;
+    while (w.features.take(features_msg_)) {
+      if (r != nullptr) r->add_features(msgs::from_msg(features_msg_));
+    }
+    while (w.commands.take(command_msg_)) {
+      if (const auto c = msgs::from_msg(command_msg_); c && r != nullptr) r->add_command(*c);
+    }
+    wire::EpisodeStatus m;
+    while (w.status.take(m)) {
+      if (const auto s = msgs::from_msg(m)) w.progress.on_status(*s, now);
+    }
+  }
+  void discard(WorkerLink& w) { drain(w, Clock::now()); }
 
   // Latched, and acknowledged before the next request: snn_inference has it before that episode.
   void publish_weights(const SnnWeightsUpdate& w) {
@@ -253,21 +369,19 @@ class LearnerNode {
   dds::ShutdownSignal& shutdown_;
   SnnLearner& learner_;
   dds::Participant participant_;
-  dds::Reader<wire::FeaturesPubSubType> features_reader_;
-  dds::Reader<wire::CommandPubSubType> command_reader_;
-  dds::Reader<wire::EpisodeStatusPubSubType> status_reader_;
-  dds::Writer<wire::EpisodeRequestPubSubType> request_writer_;
   dds::Writer<wire::SnnWeightsPubSubType> weights_writer_;
   dds::NodeStatusReporter reporter_;
+  std::vector<std::unique_ptr<WorkerLink>> workers_;
   dds::WaitSet ws_;
-  EpisodeRecorder recorder_;
   wire::Features features_msg_;
   wire::Command command_msg_;
   static constexpr std::chrono::seconds kStartTimeout{20};
-  std::optional<EpisodeStatus> finished_;
-  bool started_ = false;
-  std::uint32_t current_id_ = 0;
+  static constexpr std::chrono::seconds kRejoinAfter{5};  // the participants' lease
+  std::optional<Clock::time_point> none_up_since_;
+  std::pair<std::string, std::string> last_failure_;  // worker, why
   EpisodeIds ids_;  // unique to this process: a restarted learner never reuses an id physics has seen
+  Progress progress_{};
+  Clock::time_point t0_{};
   bool tty_ = false;
   Clock::time_point last_shown_{};
 };
@@ -279,6 +393,7 @@ int run_learner_node(const ServiceOptions& base, const LearnerRunOptions& run) {
   if (run.episodes) options.overrides.push_back(fmt::format("episodes={}", *run.episodes));
   if (run.dagger_beta) options.overrides.push_back(fmt::format("dagger.beta={}", *run.dagger_beta));
   if (!run.run_dir.empty()) options.overrides.push_back("run_dir=" + run.run_dir);
+  if (run.workers) options.overrides.push_back(fmt::format("workers={}", *run.workers));
   const auto world = options.load_world();
   const auto cfg = options.load_config<LearnerConfig>();
   if (options.print_config_if_requested(cfg)) return 0;
@@ -289,9 +404,9 @@ int run_learner_node(const ServiceOptions& base, const LearnerRunOptions& run) {
   } else {
     learner.start_fresh();
   }
-  spdlog::info("training {} episodes (curriculum {} -> {} steps, DAgger beta {} per {}), seed {}, run dir {}",
+  spdlog::info("training {} episodes (curriculum {} -> {} steps, DAgger beta {} per {}), seed {}, {} worker{}, run dir {}",
                cfg.episodes, cfg.curriculum.start_steps, cfg.curriculum.end_steps, cfg.dagger.beta,
-               to_string(cfg.dagger.mode), cfg.seed, learner.run_dir().string());
+               to_string(cfg.dagger.mode), cfg.seed, cfg.workers, cfg.workers == 1 ? "" : "s", learner.run_dir().string());
   LearnerNode node(rt, learner);
   return node.run();
 }

@@ -1,5 +1,7 @@
 #include "spikeservo/snn_learner/learner_config.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -32,6 +34,7 @@ void LearnerConfig::validate(const config::Checker& at) const {
   at.require(publish_every > 0, "publish_every", "must be > 0");
   at.require(checkpoint_every > 0, "checkpoint_every", "must be > 0");
   at.require(max_attempts > 0, "max_attempts", "must be > 0");
+  at.require(workers >= 1 && workers <= kMaxWorkers, "workers", fmt::format("must be 1 to {}", kMaxWorkers));
   at.positive("connect_timeout_s", connect_timeout_s);
   at.non_negative("sample_grace_s", sample_grace_s);
   at.non_negative("episode_timeout_s", episode_timeout_s);

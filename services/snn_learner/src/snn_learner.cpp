@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -73,6 +74,7 @@ nlohmann::json EpisodeRecord::to_json() const {
   j["marker_lost_fraction"] = marker_lost_fraction;
   j["missed_deadlines"] = missed_deadlines;
   j["weights_version"] = weights_version;
+  if (!worker.empty()) j["worker"] = worker;
   j["time_s"] = {{"episode", wall_time_s}, {"physics", physics_time_s}, {"camera", camera_time_s}, {"train", train_time_s}};
   return j;
 }
@@ -88,14 +90,17 @@ SnnLearner::SnnLearner(const LearnerConfig& config, const TaskConfig& task)
       task_(task),
       run_dir_(resolve_run_dir(config)),
       trainer_(config.snn, snn::SnnParams<float>::pytorch_default(config.snn.model, derive_seed(config.seed, kSeedStreamWeights))),
-      planner_(config, task) {}
+      planner_(config, task),
+      scheduler_(config.workers, 0, config.episodes, 0) {}
 
 std::string SnnLearner::plan_identity() const {
   const auto& c = config_.curriculum;
   const auto& d = config_.dagger;
-  return fmt::format("seed {}, {} episodes, curriculum {}->{} over {}, dagger beta {} per {} from {}", config_.seed,
+  // One worker writes what runs before workers existed wrote, so their checkpoints still resume.
+  const std::string workers = config_.workers == 1 ? std::string() : fmt::format(", {} workers", config_.workers);
+  return fmt::format("seed {}, {} episodes, curriculum {}->{} over {}, dagger beta {} per {} from {}{}", config_.seed,
                      config_.episodes, c.start_steps, c.end_steps, c.ramp_episodes, d.beta, to_string(d.mode),
-                     d.start_episode);
+                     d.start_episode, workers);
 }
 
 std::filesystem::path SnnLearner::published_path(std::uint32_t version) const {
@@ -136,6 +141,22 @@ void SnnLearner::resume() {
   const auto version = static_cast<std::uint32_t>(run_u64(c.run_state, "run.weights_version"));
   const auto handled = static_cast<std::uint32_t>(run_u64(c.run_state, "run.handled"));
   const auto dropped = static_cast<std::uint32_t>(run_u64(c.run_state, "run.dropped"));
+  std::vector<std::uint32_t> recent;
+  if (const auto it = c.run_state.find("run.recent_versions"); it != c.run_state.end()) {
+    std::istringstream in(it->second);
+    for (std::uint32_t v = 0; in >> v;) recent.push_back(v);
+  }
+  std::uint32_t announced = version;  // checkpoints from before workers: plan 0 flew version 1, long handled
+  if (c.run_state.count("run.announced_version") != 0) {
+    announced = static_cast<std::uint32_t>(run_u64(c.run_state, "run.announced_version"));
+  }
+  std::vector<std::uint32_t> pinned = recent;
+  if (next_index < config_.workers) pinned.push_back(announced);  // plans below `workers` fly it
+  for (const std::uint32_t v : pinned) {
+    if (v > 0 && !std::filesystem::exists(published_path(v))) {
+      throw std::runtime_error("--resume: " + published_path(v).string() + " is missing (a plan is pinned to it)");
+    }
+  }
   if (version > 0 && !std::filesystem::exists(published_path(version))) {
     throw std::runtime_error("--resume: " + published_path(version).string() + " is missing");
   }
@@ -145,6 +166,10 @@ void SnnLearner::resume() {
   handled_ = handled;
   dropped_ = dropped;
   current_.reset();
+  plans_.clear();
+  unsettled_ = false;
+  announced_ = announced;
+  scheduler_ = TrainingScheduler<Attempt>(config_.workers, next_index, config_.episodes, announced, recent);
 
   // Lines of episodes after the checkpoint are re-run, so they go; the file is replaced whole.
   std::vector<std::string> kept;
@@ -165,41 +190,107 @@ void SnnLearner::resume() {
                next_index, config_.episodes, trainer_.episodes(), version_, kept.size());
 }
 
+void SnnLearner::settle() {
+  if (!unsettled_) return;
+  unsettled_ = false;
+  scheduler_.handled(version_);
+}
+
+std::optional<Assignment> SnnLearner::next_assignment() {
+  settle();
+  auto a = scheduler_.next();
+  if (a) (void)plan_at(a->index);
+  return a;
+}
+
+const EpisodePlan& SnnLearner::plan_at(std::uint32_t index) {
+  if (index < handled_ || index >= config_.episodes) {
+    throw std::logic_error(fmt::format("SnnLearner::plan_at({}): not an open episode", index));
+  }
+  while (planner_.next_index() <= index) {
+    const auto rng = planner_.rng_state();
+    EpisodePlan p = planner_.next();
+    const std::uint32_t i = p.index;
+    plans_.emplace(i, Planned{std::move(p), rng, 1});
+  }
+  return plans_.at(index).plan;
+}
+
+std::uint32_t SnnLearner::attempt_of(std::uint32_t index) const {
+  const auto it = plans_.find(index);
+  return it == plans_.end() ? 1 : it->second.attempt;
+}
+
+void SnnLearner::attempt_finished(Attempt a) {
+  const std::uint32_t index = a.index;
+  scheduler_.finished(index, std::move(a));
+}
+
+void SnnLearner::attempt_lost(std::uint32_t index) { scheduler_.lost(index); }
+
+std::optional<Verdict> SnnLearner::judge_next() {
+  settle();
+  auto r = scheduler_.ready();
+  if (!r) return std::nullopt;
+  const Verdict v = judge(r->second);
+  if (v == Verdict::Retry) scheduler_.retry();
+  return v;
+}
+
 const EpisodePlan& SnnLearner::plan() {
   if (!current_) {
-    if (planner_.next_index() >= config_.episodes) throw std::logic_error("SnnLearner::plan: the run is done");
-    current_ = planner_.next();
-    attempt_ = 1;
+    if (done()) throw std::logic_error("SnnLearner::plan: the run is done");
+    current_ = next_assignment();
+    if (!current_) throw std::logic_error("SnnLearner::plan: no plan is free (use next_assignment with workers)");
   }
-  return *current_;
+  return plan_at(current_->index);
 }
 
 Verdict SnnLearner::finish_attempt(const std::optional<EpisodeStatus>& status, const EpisodeRecorder& recorder,
                                    std::uint32_t episode_id) {
-  const EpisodePlan& p = plan();
+  (void)plan();
+  Attempt a{current_->index, episode_id, current_->weights_version, std::string(), status, recorder};
+  current_.reset();
+  attempt_finished(std::move(a));
+  const auto v = judge_next();
+  if (!v) throw std::logic_error("SnnLearner::finish_attempt: an earlier episode is still in flight");
+  return *v;
+}
+
+Verdict SnnLearner::judge(const Attempt& a) {
+  Planned& planned = plans_.at(a.index);
+  const EpisodePlan& p = planned.plan;
+  const std::uint32_t episode_id = a.episode_id;
+  const std::optional<EpisodeStatus>& status = a.status;
+  const EpisodeRecorder& recorder = a.recorder;
   record_ = EpisodeRecord{};
   record_.index = p.index;
-  record_.attempt = attempt_;
+  record_.attempt = planned.attempt;
   record_.episode_id = episode_id;
   record_.seed = p.seed;
   record_.p0_W = p.pose.p_W;
   record_.num_steps = p.num_steps;
   record_.snn_steps = p.snn_steps;
-  record_.weights_version = version_;
+  record_.weights_version = a.weights_version;
+  record_.worker = a.worker;
 
+  const auto handled = [&] {
+    ++handled_;
+    unsettled_ = true;
+    plans_.erase(a.index);
+  };
   auto drop = [&](std::string why, bool retry) {
     ++dropped_;
-    const bool again = retry && attempt_ < config_.max_attempts;
-    if (retry && !again) why += fmt::format("; skipped after {} attempts", attempt_);
+    const bool again = retry && planned.attempt < config_.max_attempts;
+    if (retry && !again) why += fmt::format("; skipped after {} attempts", planned.attempt);
     record_.dropped = why;
     write_record();
-    spdlog::warn("episode {} (index {}, attempt {}) not trained: {}", episode_id, p.index, attempt_, why);
+    spdlog::warn("episode {} (index {}, attempt {}) not trained: {}", episode_id, p.index, planned.attempt, why);
     if (again) {
-      ++attempt_;
+      ++planned.attempt;
       return Verdict::Retry;
     }
-    ++handled_;
-    current_.reset();
+    handled();
     return Verdict::Skip;
   };
 
@@ -242,15 +333,14 @@ Verdict SnnLearner::finish_attempt(const std::optional<EpisodeStatus>& status, c
   record_.train_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   record_.trained = true;
   write_record();
-  ++handled_;
-  current_.reset();
+  handled();
   return Verdict::Train;
 }
 
 bool SnnLearner::publish_due() const {
-  return !current_ && trainer_.episodes() != published_episodes_ && (handled_ % config_.publish_every == 0 || done());
+  return unsettled_ && trainer_.episodes() != published_episodes_ && (handled_ % config_.publish_every == 0 || done());
 }
-bool SnnLearner::checkpoint_due() const { return !current_ && (handled_ % config_.checkpoint_every == 0 || done()); }
+bool SnnLearner::checkpoint_due() const { return unsettled_ && (handled_ % config_.checkpoint_every == 0 || done()); }
 
 SnnWeightsUpdate SnnLearner::publish() {
   ++version_;
@@ -268,17 +358,47 @@ SnnWeightsUpdate SnnLearner::publish() {
 }
 
 SnnWeightsUpdate SnnLearner::announce() {
-  if (version_ == 0) return publish();
-  std::vector<std::uint8_t> blob = snn::read_file_bytes(published_path(version_));
-  const auto w = snn::decode_weights(blob, published_path(version_).string(), &config_.snn.model);
+  if (version_ == 0) {
+    SnnWeightsUpdate w = publish();
+    announced_ = version_;
+    scheduler_.set_announced(announced_);
+    return w;
+  }
+  SnnWeightsUpdate w = published(version_);
+  published_episodes_ = w.episodes_trained;
+  return w;
+}
+
+SnnWeightsUpdate SnnLearner::published(std::uint32_t version) const {
+  std::vector<std::uint8_t> blob = snn::read_file_bytes(published_path(version));
+  const auto w = snn::decode_weights(blob, published_path(version).string(), &config_.snn.model);
   const auto episodes = w.metadata.count("run.episodes_trained") ? std::stoul(w.metadata.at("run.episodes_trained")) : 0;
-  published_episodes_ = episodes;
-  return snn::make_weights_packet(std::move(blob), version_, static_cast<std::uint32_t>(episodes),
+  return snn::make_weights_packet(std::move(blob), version, static_cast<std::uint32_t>(episodes),
                                   fmt::format("snn_learner seed {} (re-announced)", config_.seed));
 }
 
+std::vector<std::uint32_t> SnnLearner::pinnable_versions() const {
+  std::vector<std::uint32_t> v = kept_versions();
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+  v.erase(std::remove(v.begin(), v.end(), 0U), v.end());
+  return v;
+}
+
+std::vector<std::uint32_t> SnnLearner::kept_versions() const {
+  std::vector<std::uint32_t> v = scheduler_.recent_versions();
+  v.push_back(version_);
+  if (handled_ < config_.workers) v.push_back(announced_);  // plans below `workers` still fly it
+  return v;
+}
+
 void SnnLearner::checkpoint() {
-  if (current_) throw std::logic_error("SnnLearner::checkpoint during an attempt");
+  settle();
+  // The first unhandled plan is drawn again on resume from the generator state before it.
+  const auto drawn = plans_.find(handled_);
+  const auto rng = drawn != plans_.end() ? drawn->second.rng_before : planner_.rng_state();
+  std::string recent;
+  for (const std::uint32_t v : scheduler_.recent_versions()) recent += (recent.empty() ? "" : " ") + std::to_string(v);
   // Each file is written whole to a temporary and renamed (write_file_atomic), so a failure (a
   // full disk) leaves the previous checkpoint in place. The log goes first: a checkpoint never
   // counts an episode whose log line did not reach the disk (an ofstream that failed once
@@ -290,8 +410,10 @@ void SnnLearner::checkpoint() {
     }
     snn::save_training_checkpoint(checkpoint_dir() / "training_state.safetensors", trainer_,
                                   {{"run.plan", plan_identity()},
-                                   {"run.next_index", std::to_string(planner_.next_index())},
-                                   {"run.rng", rng_text(planner_.rng_state())},
+                                   {"run.next_index", std::to_string(handled_)},
+                                   {"run.rng", rng_text(rng)},
+                                   {"run.recent_versions", recent},
+                                   {"run.announced_version", std::to_string(announced_)},
                                    {"run.weights_version", std::to_string(version_)},
                                    {"run.handled", std::to_string(handled_)},
                                    {"run.dropped", std::to_string(dropped_)}});
@@ -299,10 +421,13 @@ void SnnLearner::checkpoint() {
   } catch (const std::exception& e) {
     throw_write_failure("checkpoint", e);
   }
-  // Only the published version the checkpoint names is needed on resume.
+  // Only the versions the checkpoint names (the last published and those plans can be pinned
+  // to) are needed on resume.
+  const auto keep = kept_versions();
   for (const auto& e : std::filesystem::directory_iterator(checkpoint_dir())) {
     const std::string name = e.path().filename().string();
-    if (name.starts_with("published-v") && e.path() != published_path(version_)) {
+    const bool kept = std::any_of(keep.begin(), keep.end(), [&](std::uint32_t v) { return e.path() == published_path(v); });
+    if (name.starts_with("published-v") && !kept) {
       std::error_code ec;
       std::filesystem::remove(e.path(), ec);
     }

@@ -11,6 +11,8 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <random>
+#include <vector>
 
 namespace spikeservo::learner {
 namespace {
@@ -396,6 +398,174 @@ TEST_F(SnnLearnerTest, ALogThatCannotBeWrittenStopsTheCheckpointWithAClearMessag
     EXPECT_THAT(e.what(), HasSubstr("--resume"));
   }
   EXPECT_FALSE(std::filesystem::exists(l.checkpoint_dir() / "training_state.safetensors"));
+}
+
+// N fake workers: the samples an episode brings back depend on its plan and on the weights
+// version it was pinned to (as a flown SNN episode's do), and the workers finish in an order
+// drawn from `order_seed`. `lose`: the index whose first flight dies with its worker.
+class SnnLearnerWorkersTest : public SnnLearnerTest {
+ protected:
+  static std::uint32_t run_workers(SnnLearner& l, std::uint32_t workers, std::uint64_t order_seed,
+                                   std::uint32_t stop_after = 1000, std::int64_t lose = -1) {
+    std::vector<Attempt> busy;
+    std::mt19937_64 order(order_seed);
+    bool lost_once = false;
+    std::uint32_t flown = 0;
+    while (!l.done() && l.episodes_handled() < stop_after) {
+      while (busy.size() < workers) {
+        const auto a = l.next_assignment();
+        if (!a) break;
+        EpisodePlan pinned = l.plan_at(a->index);
+        pinned.seed ^= 0x9E3779B97F4A7C15ULL * a->weights_version;
+        Attempt at;
+        at.index = a->index;
+        at.episode_id = a->index * 100 + l.attempt_of(a->index);
+        at.weights_version = a->weights_version;
+        at.status = fly(pinned, at.recorder, at.episode_id);
+        busy.push_back(std::move(at));
+      }
+      if (busy.empty()) {
+        ADD_FAILURE() << "stalled at " << l.episodes_handled();
+        return flown;
+      }
+      const std::size_t k = order() % busy.size();
+      Attempt done = std::move(busy[k]);
+      busy.erase(busy.begin() + static_cast<std::ptrdiff_t>(k));
+      ++flown;
+      if (static_cast<std::int64_t>(done.index) == lose && !lost_once) {
+        lost_once = true;
+        l.attempt_lost(done.index);
+        continue;
+      }
+      l.attempt_finished(std::move(done));
+      while (l.episodes_handled() < stop_after) {
+        const auto v = l.judge_next();
+        if (!v) break;
+        if (*v == Verdict::Retry) continue;
+        if (l.publish_due()) (void)l.publish();
+        if (l.checkpoint_due()) l.checkpoint();
+      }
+    }
+    return flown;
+  }
+  // Every line's index, weights version and loss (wall times differ between runs).
+  static std::vector<std::string> trained_lines(const std::filesystem::path& log) {
+    std::vector<std::string> out;
+    for (const auto& line : lines(log)) {
+      const auto j = nlohmann::json::parse(line);
+      out.push_back(nlohmann::json{{"index", j["index"]}, {"attempt", j["attempt"]}, {"v", j["weights_version"]},
+                                   {"loss", j.value("loss", nlohmann::json())}}
+                        .dump());
+    }
+    return out;
+  }
+  SnnLearner started(const std::filesystem::path& dir, std::uint32_t workers, std::uint32_t episodes = 8) {
+    LearnerConfig cfg = small_config(dir, episodes);
+    cfg.workers = workers;
+    return SnnLearner(cfg, TaskConfig{});
+  }
+};
+
+TEST_F(SnnLearnerWorkersTest, TwoWorkersFinishingInAnyOrderTrainTheSameWeightsInEpisodeOrder) {
+  SnnLearner ref = started(dir_ / "ref", 2);
+  ref.start_fresh();
+  (void)ref.announce();
+  run_workers(ref, 2, 1);
+  ASSERT_TRUE(ref.done());
+  const auto ref_lines = trained_lines(ref.log_path());
+  ASSERT_EQ(ref_lines.size(), 8U);
+  for (std::uint32_t i = 0; i < 8; ++i) {
+    const auto j = nlohmann::json::parse(ref_lines[i]);
+    EXPECT_EQ(j["index"], i) << "trained in episode order";
+    // Version 1 is announced; one more after each episode: plan i flies the one after i - 2.
+    EXPECT_EQ(j["v"], i < 2 ? 1U : i) << i;
+  }
+  for (std::uint64_t seed = 2; seed < 6; ++seed) {
+    SnnLearner l = started(dir_ / std::to_string(seed), 2);
+    l.start_fresh();
+    (void)l.announce();
+    run_workers(l, 2, seed);
+    EXPECT_TRUE(l.trainer().params() == ref.trainer().params()) << seed;
+    EXPECT_EQ(trained_lines(l.log_path()), ref_lines) << seed;
+  }
+}
+
+TEST_F(SnnLearnerWorkersTest, OneWorkerThroughTheSchedulerIsTheSerialLoop) {
+  SnnLearner serial(small_config(dir_ / "serial", 8), TaskConfig{});
+  serial.start_fresh();
+  (void)serial.announce();
+  EpisodeRecorder r;
+  std::uint32_t id = 1;
+  while (!serial.done()) {
+    EpisodePlan pinned = serial.plan();
+    pinned.seed ^= 0x9E3779B97F4A7C15ULL * serial.weights_version();  // the newest: what N = 1 flies
+    const auto st = fly(pinned, r, id);
+    serial.finish_attempt(st, r, id++);
+    if (serial.publish_due()) (void)serial.publish();
+    if (serial.checkpoint_due()) serial.checkpoint();
+  }
+  SnnLearner one = started(dir_ / "one", 1);
+  one.start_fresh();
+  (void)one.announce();
+  run_workers(one, 1, 3);
+  EXPECT_TRUE(one.trainer().params() == serial.trainer().params());
+  EXPECT_EQ(trained_lines(one.log_path()), trained_lines(serial.log_path()));
+}
+
+TEST_F(SnnLearnerWorkersTest, APlanWhoseWorkerDiedRunsAgainAndIsTrainedOnceWithTheSameResult) {
+  SnnLearner clean = started(dir_ / "clean", 3);
+  clean.start_fresh();
+  (void)clean.announce();
+  run_workers(clean, 3, 7);
+  for (std::int64_t lose : {0, 4, 7}) {
+    SnnLearner l = started(dir_ / ("lose" + std::to_string(lose)), 3);
+    l.start_fresh();
+    (void)l.announce();
+    EXPECT_EQ(run_workers(l, 3, 7, 1000, lose), 9U) << "eight episodes and the lost flight";
+    EXPECT_TRUE(l.trainer().params() == clean.trainer().params()) << lose;
+    EXPECT_EQ(trained_lines(l.log_path()), trained_lines(clean.log_path())) << "nothing lost, nothing twice: " << lose;
+  }
+}
+
+TEST_F(SnnLearnerWorkersTest, AResumedThreeWorkerRunPinsTheSameVersionsAndEndsIdentical) {
+  SnnLearner whole = started(dir_ / "whole", 3, 10);
+  whole.start_fresh();
+  (void)whole.announce();
+  run_workers(whole, 3, 5);
+  // Cut after 1 (plans 1 and 2 still fly the announced version) and after 4 handled episodes.
+  for (std::uint32_t cut : {1U, 4U}) {
+    const auto dir = dir_ / ("cut" + std::to_string(cut));
+    {
+      SnnLearner first = started(dir, 3, 10);
+      first.start_fresh();
+      (void)first.announce();
+      run_workers(first, 3, 5, cut);  // killed with later episodes in flight or finished early
+    }
+    SnnLearner resumed = started(dir, 3, 10);
+    resumed.resume();
+    EXPECT_EQ(resumed.episodes_handled(), cut);
+    (void)resumed.announce();
+    for (const std::uint32_t v : resumed.pinnable_versions()) {
+      EXPECT_NO_THROW((void)resumed.published(v)) << "version " << v << " a plan is pinned to is kept";
+    }
+    run_workers(resumed, 3, 11);
+    EXPECT_TRUE(resumed.trainer().params() == whole.trainer().params()) << cut;
+    EXPECT_EQ(trained_lines(resumed.log_path()), trained_lines(whole.log_path())) << cut;
+  }
+}
+
+TEST_F(SnnLearnerWorkersTest, AWorkerCountOutsideOneToEightIsRefusedNamingTheKey) {
+  const auto path = dir_ / "learner.yaml";
+  std::ofstream(path) << "workers: 9\n";
+  try {
+    (void)config::load_file<LearnerConfig>(path);
+    FAIL() << "workers: 9 was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_THAT(e.what(), HasSubstr("workers"));
+    EXPECT_THAT(e.what(), HasSubstr("1 to 8"));
+  }
+  std::ofstream(path) << "workers: 0\n";
+  EXPECT_THROW((void)config::load_file<LearnerConfig>(path), std::exception);
 }
 
 TEST(ProgressLine, ShowsCountsAndAStepWeightedEta) {

@@ -12,6 +12,10 @@
 
 namespace spikeservo::learner {
 
+// snn_inference keeps its 8 newest weights sets (weights_kept), and a plan flies a version up to
+// `workers` old, so more workers than that could name a set it no longer has.
+inline constexpr std::uint32_t kMaxWorkers = 8;
+
 // Rollout length of episode i (0-based) of N: linear from start_steps to end_steps over the first
 // ramp_episodes (0 = over all N), then end_steps.
 struct CurriculumConfig {
@@ -58,6 +62,9 @@ struct LearnerConfig {
   // An episode that crashed or left the bounds still has expert labels up to its end; train on it.
   bool train_on_failed_episodes = true;
   std::uint32_t max_attempts = 3;      // a dropped episode (missing samples, aborted) is re-run this often, then skipped
+  // Worker sets flying episodes at once (docs/training.md): plan i flies the weights published
+  // after episode i - workers was handled, so results depend on (seed, workers), not on timing.
+  std::uint32_t workers = 1;
   double connect_timeout_s = 30.0;     // to find physics, the camera and the expert at start
   double sample_grace_s = 2.0;         // after FINISHED, how long to wait for the episode's last samples
   double episode_timeout_s = 0.0;      // no FINISHED after this long = episode lost; 0 = 10 s + 0.5 s per step
@@ -74,6 +81,7 @@ struct LearnerConfig {
     v("checkpoint_every", checkpoint_every);
     v("train_on_failed_episodes", train_on_failed_episodes);
     v("max_attempts", max_attempts);
+    v("workers", workers);
     v("connect_timeout_s", connect_timeout_s);
     v("sample_grace_s", sample_grace_s);
     v("episode_timeout_s", episode_timeout_s);

@@ -16,6 +16,7 @@
 #include "spikeservo/snn_learner/episode_planner.hpp"
 #include "spikeservo/snn_learner/episode_recorder.hpp"
 #include "spikeservo/snn_learner/learner_config.hpp"
+#include "spikeservo/snn_learner/training_scheduler.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -23,6 +24,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -47,7 +49,8 @@ struct EpisodeRecord {
   Eigen::Vector3d final_error_W = Eigen::Vector3d::Zero();  // p_final - p*
   double marker_lost_fraction = 0.0;
   std::uint32_t missed_deadlines = 0;
-  std::uint32_t weights_version = 0;  // version published before this episode flew
+  std::uint32_t weights_version = 0;  // the version this episode flew (pinned: docs/training.md)
+  std::string worker;                 // the worker namespace that flew it; not logged when empty
   double wall_time_s = 0.0;           // physics's episode wall time
   double physics_time_s = 0.0;        // of which integrating
   double camera_time_s = 0.0;         // the camera's summed per-frame compute
@@ -57,6 +60,16 @@ struct EpisodeRecord {
 };
 
 enum class Verdict { Train, Retry, Skip };
+
+// What a worker brings back from one attempt at a plan.
+struct Attempt {
+  std::uint32_t index = 0;            // the plan's index
+  std::uint32_t episode_id = 0;       // the id it flew under
+  std::uint32_t weights_version = 0;  // the SnnWeights version it was pinned to
+  std::string worker;                 // the namespace of the worker that flew it (empty: none)
+  std::optional<EpisodeStatus> status;  // physics's FINISHED; nullopt if none came in time
+  EpisodeRecorder recorder;             // its samples
+};
 
 class SnnLearner {
  public:
@@ -70,14 +83,27 @@ class SnnLearner {
   // curriculum, DAgger), model or training section (loss, optimiser); nothing is changed then.
   void resume();
 
-  [[nodiscard]] bool done() const { return planner_.next_index() >= config_.episodes && !current_; }
-  // The current episode's plan: the next one of the run, or the one being re-run.
-  const EpisodePlan& plan();
-  [[nodiscard]] std::uint32_t attempt() const { return attempt_; }
+  [[nodiscard]] bool done() const { return handled_ >= config_.episodes; }
 
-  // Judges the current attempt: `status` is physics's FINISHED (nullopt if none came in time).
-  // Train: trains on it. Retry: the same plan runs again. Skip: the plan is given up (logged).
-  // Throws std::runtime_error for a rejected request: re-running it cannot help.
+  // N workers (config `workers`; training_scheduler.hpp has the rules). A free worker asks for
+  // the next assignment (nullopt: none until an earlier episode is handled), flies plan_at(index)
+  // pinned to its weights version, and reports it finished, or lost with its worker (the plan
+  // runs again elsewhere, not counted as an attempt). judge_next() then judges and trains the
+  // results in index order; after a Train or Skip, publish and checkpoint as publish_due() and
+  // checkpoint_due() say, before the next call.
+  std::optional<Assignment> next_assignment();
+  const EpisodePlan& plan_at(std::uint32_t index);
+  [[nodiscard]] std::uint32_t attempt_of(std::uint32_t index) const;
+  void attempt_finished(Attempt a);
+  void attempt_lost(std::uint32_t index);
+  // The next result in index order, judged (and trained on) if it is in. Throws
+  // std::runtime_error for a rejected request: re-running it cannot help.
+  std::optional<Verdict> judge_next();
+
+  // One worker, one attempt at a time (the serial loop): the current episode's plan, the next
+  // one of the run or the one being re-run; and its verdict.
+  const EpisodePlan& plan();
+  [[nodiscard]] std::uint32_t attempt() const { return attempt_of(current_ ? current_->index : handled_); }
   Verdict finish_attempt(const std::optional<EpisodeStatus>& status, const EpisodeRecorder& recorder,
                          std::uint32_t episode_id);
 
@@ -91,7 +117,13 @@ class SnnLearner {
   // The packet to re-announce after start or resume (the last published one, or the initial
   // weights as version 1 on a fresh run).
   SnnWeightsUpdate announce();
-  // training_state + latest weights (atomic), log flushed; older published-v files pruned.
+  // A version a plan is still pinned to, re-read from checkpoints/ (snn_inference may not have
+  // it any more after a restart). Throws std::runtime_error if it is not kept.
+  SnnWeightsUpdate published(std::uint32_t version) const;
+  // The versions plans can still be pinned to, oldest first, without repeats (the newest among them).
+  [[nodiscard]] std::vector<std::uint32_t> pinnable_versions() const;
+  // training_state + latest weights (atomic), log flushed; published-v files no plan can still
+  // be pinned to are pruned. Plans in flight are not part of it: a resumed run flies them again.
   void checkpoint();
 
   [[nodiscard]] const EpisodeRecord& last_record() const { return record_; }
@@ -112,16 +144,31 @@ class SnnLearner {
   [[nodiscard]] std::string plan_identity() const;
   [[nodiscard]] std::filesystem::path published_path(std::uint32_t version) const;
 
+  // Retires the episode judged last (Train or Skip) once its publish is done, so that the
+  // version pinned to plan index + workers includes it.
+  void settle();
+  Verdict judge(const Attempt& a);
+  [[nodiscard]] std::vector<std::uint32_t> kept_versions() const;
+
+  struct Planned {
+    EpisodePlan plan;
+    std::array<std::uint64_t, 4> rng_before{};  // the planner's state before drawing it
+    std::uint32_t attempt = 1;
+  };
+
   LearnerConfig config_;
   TaskConfig task_;
   std::filesystem::path run_dir_;
   snn::SnnTrainer<float> trainer_;
   EpisodePlanner planner_;
-  std::optional<EpisodePlan> current_;
-  std::uint32_t attempt_ = 1;
-  std::uint32_t handled_ = 0;
+  TrainingScheduler<Attempt> scheduler_;
+  std::map<std::uint32_t, Planned> plans_;  // drawn and not yet handled
+  std::optional<Assignment> current_;       // the serial loop's
+  bool unsettled_ = false;                  // an episode was handled and its publish may follow
+  std::uint32_t handled_ = 0;               // episodes handled = the index of the first unhandled one
   std::uint32_t dropped_ = 0;
   std::uint32_t version_ = 0;            // last published
+  std::uint32_t announced_ = 0;          // announced at the start of the run: what plans 0..workers-1 fly
   std::uint64_t published_episodes_ = 0;  // trainer episodes behind version_ (none new: nothing to publish)
   EpisodeRecord record_;
   std::ofstream log_;

@@ -42,6 +42,10 @@ class TrainingScheduler {
     announced_ = announced;
   }
 
+  // The version the first `workers` plans fly (and any plan whose predecessor's version is not
+  // known): the one announced at the start. Set before the first next().
+  void set_announced(std::uint32_t version) { announced_ = version; }
+
   [[nodiscard]] bool done() const { return next_handled_ >= end_; }
   [[nodiscard]] std::uint32_t next_to_handle() const { return next_handled_; }
   [[nodiscard]] std::uint32_t workers() const { return workers_; }

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Training throughput against the number of worker sets, side by side in one run: deploy/train.sh
+# --workers N for each N given (camera in the loop, DAgger 0.5 from episode 0), the same plan for
+# each. Prints a markdown table: N, episodes trained, control steps, wall time (train.sh from
+# start to end: services up, training, services down), control steps/s, speed-up over the first N.
+#
+#   tests/bench/workers_scaling.sh [--episodes E] [--steps S] [--workers "1 2 4"] [--out FILE]
+#
+# Not a test: it trains E episodes once per N (the paper's scale is --episodes 1000 --steps 600,
+# with the curriculum: pass --steps 0 for it).
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+source "$here/../../deploy/lib.sh"
+episodes=100 steps=200 counts="1 2 4" out=
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --episodes) episodes=$2; shift 2 ;;
+    --steps) steps=$2; shift 2 ;;
+    --workers) counts=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    *) die "unknown option $1 (see --help)" ;;
+  esac
+done
+base=$(mktemp -d /tmp/spikeservo-workers-bench-XXXXXX)
+curriculum=()
+[ "$steps" = 0 ] || curriculum=(--set "curriculum.start_steps=$steps" --set "curriculum.end_steps=$steps")
+rows=() first_rate=
+for n in $counts; do
+  dir=$base/n$n
+  start=$(date +%s.%N)
+  SPIKESERVO_DOMAIN=${SPIKESERVO_DOMAIN:-77} bash "$root/deploy/train.sh" --workers "$n" --episodes "$episodes" \
+    --dagger 0.5 --run-dir "$dir" -- "${curriculum[@]}" >"$dir.out" 2>&1 || { cat "$dir.out" >&2; die "training with $n workers failed"; }
+  end=$(date +%s.%N)
+  row=$(python3 - "$dir/train_log.jsonl" "$start" "$end" "$n" "${first_rate:-0}" <<'PY'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1])]
+steps = sum(r["steps_completed"] for r in rows)
+wall = float(sys.argv[3]) - float(sys.argv[2])
+rate = steps / wall
+first = float(sys.argv[5]) or rate
+print(f"{sys.argv[4]} {len([r for r in rows if r['trained']])} {steps} {wall:.0f} {rate:.0f} {rate / first:.2f}")
+PY
+)
+  read -r _ trained total wall rate speedup <<<"$row"
+  [ -n "$first_rate" ] || first_rate=$rate
+  rows+=("| $n | $trained | $total | $wall s | $rate | ${speedup}x |")
+  echo "workers_scaling: N=$n: $rate control steps/s" >&2
+done
+{
+  echo "Machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo); $(date -u +%Y-%m-%dT%H:%MZ); $episodes episodes of ${steps/#0/curriculum} steps"
+  echo
+  echo "| workers | episodes trained | control steps | wall time | control steps/s | speed-up |"
+  echo "|---|---|---|---|---|---|"
+  printf '%s\n' "${rows[@]}"
+} | tee ${out:+"$out"}
+rm -rf "$base"
