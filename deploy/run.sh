@@ -9,7 +9,7 @@
 #             episode 300, the leaky output and loss weights of deploy/config): 50 poses x 600 steps (~15 min)
 #   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
 #   --smoke   4 short episodes, 1 pose of 100 steps: checks the whole chain (CI runs it, < 2 min)
-#   --workers N  train with N worker sets (deploy/train.sh --workers; default WORKERS_DEFAULT)
+#   --workers N  train with N worker sets (deploy/train.sh --workers; default 1, docs/benchmarks.md)
 #   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its loss
 #             weights (docs/results.md: it does not stop at the target)
 #

@@ -2,7 +2,9 @@
 # Training throughput against the number of worker sets, side by side in one run: deploy/train.sh
 # --workers N for each N given (camera in the loop, DAgger 0.5 from episode 0), the same plan for
 # each. Prints a markdown table: N, episodes trained, control steps, wall time (train.sh from
-# start to end: services up, training, services down), control steps/s, speed-up over the first N.
+# start to end: services up, training, services down), training time (the learner's, from its
+# first request to its last episode), control steps/s over the training time, and the speed-up
+# over the first N.
 #
 #   tests/bench/workers_scaling.sh [--episodes E] [--steps S] [--workers "1 2 4"] [--out FILE]
 #
@@ -32,26 +34,28 @@ for n in $counts; do
   SPIKESERVO_DOMAIN=${SPIKESERVO_DOMAIN:-77} bash "$root/deploy/train.sh" --workers "$n" --episodes "$episodes" \
     --dagger 0.5 --run-dir "$dir" -- "${curriculum[@]}" >"$dir.out" 2>&1 || { cat "$dir.out" >&2; die "training with $n workers failed"; }
   end=$(date +%s.%N)
-  row=$(python3 - "$dir/train_log.jsonl" "$start" "$end" "$n" "${first_rate:-0}" <<'PY'
-import json, sys
+  row=$(python3 - "$dir/train_log.jsonl" "$dir/snn_learner.log" "$start" "$end" "$n" "${first_rate:-0}" <<'PY'
+import json, re, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
 steps = sum(r["steps_completed"] for r in rows)
-wall = float(sys.argv[3]) - float(sys.argv[2])
-rate = steps / wall
-first = float(sys.argv[5]) or rate
-print(f"{sys.argv[4]} {len([r for r in rows if r['trained']])} {steps} {wall:.0f} {rate:.0f} {rate / first:.2f}")
+wall = float(sys.argv[4]) - float(sys.argv[3])
+m = re.search(r"attempts dropped\) in ([0-9.]+) s", open(sys.argv[2]).read())
+train = float(m.group(1)) if m else wall
+rate = steps / train
+first = float(sys.argv[6]) or rate
+print(f"{sys.argv[5]} {len([r for r in rows if r['trained']])} {steps} {wall:.0f} {train:.1f} {rate:.0f} {rate / first:.2f}")
 PY
 )
-  read -r _ trained total wall rate speedup <<<"$row"
+  read -r _ trained total wall train rate speedup <<<"$row"
   [ -n "$first_rate" ] || first_rate=$rate
-  rows+=("| $n | $trained | $total | $wall s | $rate | ${speedup}x |")
+  rows+=("| $n | $trained | $total | $wall s | $train s | $rate | ${speedup}x |")
   echo "workers_scaling: N=$n: $rate control steps/s" >&2
 done
 {
   echo "Machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo); $(date -u +%Y-%m-%dT%H:%MZ); $episodes episodes of ${steps/#0/curriculum} steps"
   echo
-  echo "| workers | episodes trained | control steps | wall time | control steps/s | speed-up |"
-  echo "|---|---|---|---|---|---|"
+  echo "| workers | episodes trained | control steps | wall time | training time | control steps/s (training) | speed-up |"
+  echo "|---|---|---|---|---|---|---|"
   printf '%s\n' "${rows[@]}"
 } | tee ${out:+"$out"}
 rm -rf "$base"
