@@ -350,16 +350,14 @@ TEST(SnnServicesTest, PerStepDaggerMixesBothSourcesInOneEpisodeAndStillTrainsOnE
 
 TEST(SnnServicesTest, ALearnerWithoutPhysicsFailsClearlyAfterItsConnectTimeout) {
   testing::DomainLease lease;
-  char tmpl[] = "/tmp/spikeservo-learner-XXXXXX";
-  const std::filesystem::path dir = mkdtemp(tmpl);
+  const testing::TempDir dir("spikeservo-learner");
   const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " " +
                                           testing::bin_path("spikeservo_snn_learner") + " --set connect_timeout_s=1 --run-dir " +
-                                          shell_quote(dir.string()),
+                                          shell_quote(dir.path().string()),
                                       30s);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err + r.out, HasSubstr("no worker found on DDS domain " + std::to_string(lease.id())));
   EXPECT_THAT(r.err + r.out, HasSubstr("the default namespace: no physics (EpisodeRequest reader)"));
-  std::filesystem::remove_all(dir);
 }
 
 TEST(SnnServicesTest, SnnInferenceWithoutWeightsDoesNotAnswerSoTheWatchdogHoldsAndTheEpisodeEndsSourceLost) {

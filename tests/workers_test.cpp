@@ -161,8 +161,7 @@ TEST(WorkersTest, OneWorkerInANamespaceTrainsExactlyAsTheSetWithoutANamespace) {
 
 TEST(WorkersTest, ALearnerThatFindsNoWorkerStopsNamingTheNamespacesItLookedIn) {
   testing::DomainLease lease;
-  char tmpl[] = "/tmp/spikeservo-workers-XXXXXX";
-  const std::filesystem::path dir = mkdtemp(tmpl);
+  const testing::TempDir dir("spikeservo-workers");
   const auto r = testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " " +
                                           testing::bin_path("spikeservo_snn_learner") + " --workers 3 --episodes 2 " +
                                           "--set connect_timeout_s=1 --run-dir " + shell_quote((dir / "t").string()),
@@ -180,7 +179,6 @@ TEST(WorkersTest, ALearnerThatFindsNoWorkerStopsNamingTheNamespacesItLookedIn) {
                                        30s);
   EXPECT_NE(up.exit_code, 0);
   EXPECT_THAT(up.err, HasSubstr("--workers takes a count from 1 to 8, not 'x'"));
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

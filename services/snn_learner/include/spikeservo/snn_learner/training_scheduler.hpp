@@ -48,7 +48,6 @@ class TrainingScheduler {
 
   [[nodiscard]] bool done() const { return next_handled_ >= end_; }
   [[nodiscard]] std::uint32_t next_to_handle() const { return next_handled_; }
-  [[nodiscard]] std::uint32_t workers() const { return workers_; }
   [[nodiscard]] std::size_t in_flight() const { return flying_.size(); }
 
   // The next plan a free worker should fly, if the window allows one: a plan to run again first
