@@ -83,9 +83,11 @@ TEST_F(SecureProfileTest, TheAuthorisedSystemFliesBitIdenticallyWhileAnUnauthent
 // The control for the test above: the same intruder against the default (open) profile does fly
 // the vehicle, so its failure under the secure profile is the security's doing.
 TEST_F(SecureProfileTest, WithoutTheSecureProfileTheSameIntruderFliesTheVehicle) {
-  // 0.25 s per step: the flood cycles through 1,200 commands, and one cycle on a loaded CI machine
-  // once took longer than 0.05 s (one missed deadline).
-  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=0.25"}});
+  // The flood is blind: physics drops commands for later steps, so each step waits for the flood's
+  // next pass over all 601 steps (1,202 commands). A pass took 48 ms on average in a loaded CI run,
+  // and one there took over 0.25 s (one missed deadline). 2 s is 40 passes; an answered step does
+  // not wait for the deadline, so it costs nothing while the intruder keeps answering.
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.command_deadline_s=2"}});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
   OpenIntruder flood(services.domain(), {4245});
   const auto external = services.cli("episode --steps 100 --seed 5 --episode-id 4245 --source external");
