@@ -490,6 +490,18 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   EXPECT_THAT(page, HasSubstr("quality target (issue 6)"));
   EXPECT_THAT(page, HasSubstr("<td>median final |error| x</td>")) << "an escaped | stays inside its cell";
 
+  // The same evaluation with the closed loop in this process records the same runs byte for byte.
+  const auto local_out = services.run_dir() / "eval-in-process";
+  const auto local = testing::run_command(testing::bin_path("spikeservo") + " evaluate --in-process --weights " +
+                                              shell_quote(weights.string()) + " --poses 2 --steps 80 --seed 9 --out " +
+                                              shell_quote(local_out.string()),
+                                          120s);
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  for (const auto& run : s["runs"]) {
+    const auto name = fmt::format("pose{:03d}_{}.csv", run["pose"].get<int>(), run["controller"].get<std::string>());
+    EXPECT_TRUE(testing::read_bytes(out / "runs" / name) == testing::read_bytes(local_out / "runs" / name)) << name;
+  }
+
   // A corrupt weights file: exit 2 before anything flies.
   const auto bad = services.cli("evaluate --weights /etc/hostname --poses 1 --out " + shell_quote((out / "bad").string()));
   EXPECT_EQ(bad.exit_code, 2) << bad.err;

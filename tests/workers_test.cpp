@@ -38,12 +38,17 @@ struct Training {
   std::vector<std::uint8_t> weights;
 };
 
+// The options snn_learner and `spikeservo train --in-process` share.
+std::string training_args(const std::filesystem::path& dir, std::uint32_t workers) {
+  return " --workers " + std::to_string(workers) + " --episodes " + std::to_string(kEpisodes) +
+         " --dagger 0.5 --set curriculum.start_steps=" + std::to_string(kSteps) +
+         " --set curriculum.end_steps=" + std::to_string(kSteps) + " --set snn.training.optimiser.lr=0.003 --run-dir " +
+         shell_quote(dir.string());
+}
+
 std::string learner_command(const ServiceSet& set, const std::filesystem::path& dir, std::uint32_t workers,
                             const std::string& extra = "") {
-  return set.env_prefix() + " " + testing::bin_path("spikeservo_snn_learner") + " --workers " + std::to_string(workers) +
-         " --episodes " + std::to_string(kEpisodes) + " --dagger 0.5 --set curriculum.start_steps=" +
-         std::to_string(kSteps) + " --set curriculum.end_steps=" + std::to_string(kSteps) +
-         " --set snn.training.optimiser.lr=0.003 --run-dir " + shell_quote(dir.string()) + " " + extra;
+  return set.env_prefix() + " " + testing::bin_path("spikeservo_snn_learner") + training_args(dir, workers) + " " + extra;
 }
 
 Training collect(const testing::CommandResult& r, const std::filesystem::path& dir) {
@@ -84,6 +89,12 @@ void expect_same_training(const Training& a, const Training& b) {
   EXPECT_TRUE(a.weights == b.weights) << "the trained weights differ";
 }
 
+// The same training with the learner's core and N closed loops in one process, no DDS.
+Training train_in_process(const std::filesystem::path& dir, std::uint32_t workers) {
+  return collect(testing::run_command(testing::bin_path("spikeservo") + " train --in-process" + training_args(dir, workers), 100s),
+                 dir);
+}
+
 pid_t worker_pid(const ServiceSet& set, const std::string& worker, const std::string& service) {
   std::ifstream f(set.run_dir() / worker / (service + ".pid"));
   pid_t p = -1;
@@ -107,6 +118,10 @@ TEST(WorkersTest, TwoWorkersTrainTheSameWeightsWithBothFlyingWithOneAndWithOneKi
   std::set<std::string> flew;
   for (const auto& l : trained(both)) flew.insert(l.value("worker", std::string()));
   EXPECT_EQ(flew, (std::set<std::string>{"w1", "w2"})) << "both workers flew";
+  // The nodes add nothing but transport: two closed loops in one process train the same weights.
+  const Training in_process = train_in_process(set.run_dir() / "in-process", 2);
+  ASSERT_EQ(in_process.exit_code, 0) << in_process.err;
+  expect_same_training(in_process, both);
 
   // w2's physics dies mid-training: its episode runs again on w1, nothing is lost or trained twice.
   testing::BackgroundProcess learner(learner_command(set, set.run_dir() / "killed", 2, "--set connect_timeout_s=30"),
@@ -155,8 +170,47 @@ TEST(WorkersTest, OneWorkerInANamespaceTrainsExactlyAsTheSetWithoutANamespace) {
     ASSERT_EQ(named.exit_code, 0) << named.err;
   }
   expect_same_training(named, plain);
+  const testing::TempDir dir("spikeservo-workers");
+  const Training in_process = train_in_process(dir / "t", 1);
+  ASSERT_EQ(in_process.exit_code, 0) << in_process.err;
+  expect_same_training(in_process, plain);
+  for (const auto& l : trained(in_process)) EXPECT_FALSE(l.contains("worker")) << "one worker has no namespace";
   for (const auto& l : trained(named)) EXPECT_EQ(l.value("worker", std::string()), "w1");
   for (const auto& l : trained(plain)) EXPECT_FALSE(l.contains("worker")) << "the log of before, unchanged";
+}
+
+// The weights are fixed, so nothing an evaluation records may depend on how many workers fly it,
+// or on whether they are processes or threads.
+TEST(WorkersTest, AnEvaluationOverThreeWorkersRecordsExactlyTheRunsOfOneWorker) {
+  const testing::TempDir dir("spikeservo-workers");
+  const auto weights = dir / "w.safetensors";
+  ASSERT_EQ(testing::run_command(testing::bin_path("spikeservo-snn") + " init --seed 4 --out " + shell_quote(weights.string()))
+                .exit_code,
+            0);
+  const std::string eval = " --weights " + shell_quote(weights.string()) + " --poses 3 --steps 60 --seed 5 --frames 0";
+  ServiceSet set(kWorkerServices, kArgs, {}, "--workers 3");
+  ASSERT_TRUE(set.ok()) << set.up_result().out << set.up_result().err;
+  const auto over_dds = set.cli("evaluate --workers 3 --out " + shell_quote((dir / "dds").string()) + eval, 120s);
+  ASSERT_EQ(over_dds.exit_code, 0) << over_dds.out << over_dds.err;
+  for (const char* n : {"1", "3"}) {
+    const auto out = dir / (std::string("in-process-") + n);
+    const auto local = testing::run_command(testing::bin_path("spikeservo") + " evaluate --in-process --workers " + n +
+                                                " --out " + shell_quote(out.string()) + eval,
+                                            120s);
+    ASSERT_EQ(local.exit_code, 0) << local.err;
+    for (std::uint32_t pose = 0; pose < 3; ++pose) {
+      for (const char* c : {"expert", "snn"}) {
+        const auto name = "runs/pose00" + std::to_string(pose) + "_" + c + ".csv";
+        const auto a = testing::read_bytes(dir / "dds" / name);
+        ASSERT_FALSE(a.empty()) << name;
+        EXPECT_TRUE(a == testing::read_bytes(out / name)) << name << " differs from " << n << " worker(s) in process";
+      }
+    }
+  }
+  // A usage error names the option.
+  const auto bad = testing::run_command(testing::bin_path("spikeservo") + " evaluate --workers 0" + eval, 30s);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_THAT(bad.err + bad.out, HasSubstr("--workers"));
 }
 
 TEST(WorkersTest, ALearnerThatFindsNoWorkerStopsNamingTheNamespacesItLookedIn) {

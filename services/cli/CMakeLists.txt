@@ -7,4 +7,4 @@ spikeservo_unit_test(cli_core_test SOURCES test/cli_core_test.cpp DEPS spikeserv
 
 spikeservo_executable(spikeservo
   SOURCES src/main.cpp
-  DEPS spikeservo_cli_core spikeservo_dds spikeservo_msg_adapters spikeservo_harness spikeservo_snn_inference_core spikeservo_evaluator_node opencv_imgcodecs opencv_imgproc)
+  DEPS spikeservo_cli_core spikeservo_dds spikeservo_msg_adapters spikeservo_harness spikeservo_in_process spikeservo_snn_inference_core spikeservo_evaluator_node opencv_imgcodecs opencv_imgproc)

@@ -1,11 +1,11 @@
 # evaluator: SNN against expert from the same initial poses (issue 6). The core scores recorded
 # runs; the runner (node/) flies them over DDS for `spikeservo evaluate`.
 spikeservo_library(spikeservo_evaluator_core
-  SOURCES src/eval_metrics.cpp
-  PUBLIC_DEPS spikeservo_common nlohmann_json::nlohmann_json)
+  SOURCES src/eval_metrics.cpp src/eval_recording.cpp src/evaluation.cpp
+  PUBLIC_DEPS spikeservo_common spikeservo_snn_core spikeservo_camera_core nlohmann_json::nlohmann_json opencv_imgcodecs)
 
 spikeservo_unit_test(evaluator_core_test
-  SOURCES test/eval_metrics_test.cpp
+  SOURCES test/eval_metrics_test.cpp test/eval_recording_test.cpp
   DEPS spikeservo_evaluator_core)
 
 spikeservo_library(spikeservo_evaluator_node

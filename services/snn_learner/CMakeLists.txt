@@ -1,7 +1,7 @@
 # snn_learner: seed paper Algorithm 1 as the service that drives the episodes (docs/snn.md).
 spikeservo_library(spikeservo_snn_learner_core
   SOURCES src/learner_config.cpp src/episode_planner.cpp src/episode_recorder.cpp src/snn_learner.cpp
-          src/progress_line.cpp
+          src/progress_line.cpp src/training_progress.cpp
   PUBLIC_DEPS spikeservo_common spikeservo_snn_core nlohmann_json::nlohmann_json)
 
 spikeservo_unit_test(snn_learner_core_test

@@ -113,7 +113,7 @@ bool ReaderBase::take_raw(void* sample) {
   return false;
 }
 
-bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
+bool wait_for_settled_matches(std::span<const EndpointInfo* const> endpoints, std::chrono::milliseconds settle,
                               std::chrono::milliseconds limit, const std::function<bool()>& keep_waiting) {
   auto counts = [&] {
     std::vector<int> c;

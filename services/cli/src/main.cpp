@@ -19,6 +19,10 @@
 #include "node/eval_runner.hpp"
 #include "spikeservo/expert/expert_config.hpp"
 #include "spikeservo/harness/in_process_harness.hpp"
+#include "spikeservo/harness/in_process_evaluation.hpp"
+#include "spikeservo/harness/in_process_training.hpp"
+#include "spikeservo/dds/shutdown_signal.hpp"
+#include "spikeservo/snn_learner/training_progress.hpp"
 #include "spikeservo/msgs/adapters.hpp"
 #include "spikeservo/physics/physics_config.hpp"
 #include "spikeservo/snn/snn_checkpoint.hpp"
@@ -386,6 +390,66 @@ int snapshot(const SnapshotArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) 
   return 0;
 }
 
+struct TrainArgs {
+  bool in_process = false;
+  learner::LearnerRunOptions run;
+  std::vector<std::string> learner_overrides;  // --set
+  std::vector<std::string> service_overrides;  // --service-set SERVICE:KEY=VALUE
+};
+
+// "camera:noise.pixel_std=0.5" -> {"camera": ["noise.pixel_std=0.5"]}.
+std::map<std::string, std::vector<std::string>> service_overrides(const std::vector<std::string>& list) {
+  std::map<std::string, std::vector<std::string>> out;
+  for (const std::string& o : list) {
+    const auto colon = o.find(':');
+    if (colon == std::string::npos || colon == 0) {
+      throw std::invalid_argument(fmt::format("--service-set takes SERVICE:KEY=VALUE (e.g. camera:fps=50), not '{}'", o));
+    }
+    out[o.substr(0, colon)].push_back(o.substr(colon + 1));
+  }
+  return out;
+}
+
+// The learner's core and N whole closed loops in this process (in_process_training.hpp). Configs
+// come from where the services take theirs (the config directory), so the run equals a
+// multi-process one started from it with the same settings.
+int train_in_process(const TrainArgs& a, const WorldConfig& world) {
+  if (!a.in_process) {
+    throw std::invalid_argument("spikeservo train runs in this process (--in-process); to train over DDS, with "
+                                "the services as processes, use deploy/train.sh");
+  }
+  std::vector<std::string> overrides = a.learner_overrides;
+  a.run.append_overrides(overrides);
+  const auto cfg = config::load_file<learner::LearnerConfig>(config_dir() / "snn_learner.yaml", overrides);
+  const auto configs = harness::ClosedLoopConfigs::load(config_dir(), service_overrides(a.service_overrides));
+  learner::SnnLearner learner(cfg, world.task);
+  if (a.run.resume) {
+    learner.resume();
+  } else {
+    learner.start_fresh();
+  }
+  std::fprintf(stderr, "training %u episodes in process (curriculum %u -> %u steps, DAgger beta %g), seed %llu, %u "
+                       "worker%s, run dir %s\n",
+               cfg.episodes, cfg.curriculum.start_steps, cfg.curriculum.end_steps, cfg.dagger.beta,
+               static_cast<unsigned long long>(cfg.seed), cfg.workers, cfg.workers == 1 ? "" : "s",
+               learner.run_dir().string().c_str());
+  dds::ShutdownSignal shutdown;
+  learner::TrainingProgress progress(cfg, learner.episodes_handled(), stdout, isatty(STDOUT_FILENO) == 1);
+  harness::InProcessTraining training(learner, world, configs);
+  const bool done = training.run([&] { return shutdown.requested(); },
+                                 [&](const learner::EpisodeRecord& r) { progress.handled(r); });
+  progress.finish();
+  if (!done) {
+    std::fprintf(stderr, "stopped at episode %u of %u; the last checkpoint is in %s (continue with --resume)\n",
+                 learner.episodes_handled(), cfg.episodes, learner.checkpoint_dir().string().c_str());
+    return 0;
+  }
+  fmt::print(stderr, "trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}\n", learner.trainer().episodes(),
+             learner.dropped_attempts(), progress.progress().elapsed_s,
+             (learner.checkpoint_dir() / "latest.safetensors").string());
+  return 0;
+}
+
 // The topic table (spikeservo/dds/topics.hpp), for people and for tools: make-certs.sh builds
 // its grants from the JSON.
 int print_topics(bool json, const std::string& ns) {
@@ -486,12 +550,37 @@ int run(int argc, char** argv) {
   eval_cmd->add_option("--out", ev.out, "output directory (runs/, frames/, summary.json, summary.md)")->capture_default_str();
   eval_cmd->add_option("--frames", ev.frames_per_run, "camera frames kept from each run of the first pose (frames/)")
       ->capture_default_str();
+  eval_cmd->add_option("--workers", ev.workers,
+                       "worker sets flying runs at once (over DDS: namespaces w1..wN, deploy/up.sh --workers N)")
+      ->capture_default_str()
+      ->check(CLI::Range(1U, learner::kMaxWorkers));
+  eval_cmd->add_flag("--in-process", ev.in_process,
+                     "fly the runs with N closed loops in this process (threads), without DDS or services");
+  std::vector<std::string> eval_service_set;
+  eval_cmd->add_option("--service-set", eval_service_set,
+                       "with --in-process: override a key of a worker service's config, SERVICE:KEY=VALUE");
   eval_inference.add_to(eval_cmd);
 
   std::filesystem::path report_dir, report_train_log;
   auto* report_cmd = app.add_subcommand("report", "draw the paper's figures from an evaluation and write DIR/report.html");
   report_cmd->add_option("dir", report_dir, "the --out directory of spikeservo evaluate")->required();
   report_cmd->add_option("--train-log", report_train_log, "the learner's train_log.jsonl, for the training curves");
+
+  TrainArgs tr;
+  auto* train_cmd = app.add_subcommand(
+      "train", "train the SNN by imitation of the expert with N whole closed loops in this process (--in-process); "
+               "the run equals deploy/train.sh's with the same settings");
+  train_cmd->add_flag("--in-process", tr.in_process, "run the learner and the worker sets in this process, without DDS");
+  train_cmd->add_option("--episodes", tr.run.episodes, "episodes to train (default: config episodes)");
+  train_cmd->add_option("--dagger", tr.run.dagger_beta, "probability that the SNN flies (DAgger beta), 0..1");
+  train_cmd->add_option("--workers", tr.run.workers, "worker sets, each on its own thread")
+      ->check(CLI::Range(1U, learner::kMaxWorkers));
+  train_cmd->add_option("--run-dir", tr.run.run_dir, "where checkpoints/ and train_log.jsonl go (as snn_learner)");
+  train_cmd->add_flag("--resume", tr.run.resume, "continue the run in the run directory from its last checkpoint");
+  train_cmd->add_option("--set", tr.learner_overrides, "override a key of the learner's config (snn_learner.yaml)");
+  train_cmd->add_option("--service-set", tr.service_overrides,
+                        "override a key of a worker service's config: SERVICE:KEY=VALUE (physics, expert, camera, "
+                        "snn_inference)");
 
   bool topics_json = false;
   auto* topics_cmd = app.add_subcommand("topics", "list every topic: DDS name, type, scope, QoS roles, publishers");
@@ -513,8 +602,21 @@ int run(int argc, char** argv) {
     return weights_publish(packet, cfg, rt);
   }
   if (report_cmd->parsed()) return report(report_dir, report_train_log);
+  if (train_cmd->parsed()) return train_in_process(tr, world);
   if (topics_cmd->parsed()) return print_topics(topics_json, resolve_namespace(options.ns));
   if (eval_cmd->parsed()) {
+    if (ev.in_process) {
+      auto overrides = service_overrides(eval_service_set);
+      auto configs = harness::ClosedLoopConfigs::load(config_dir(), overrides);
+      // The model the weights must fit is the one --inference-config/--inference-set name.
+      auto& inference_overrides = overrides["snn_inference"];
+      inference_overrides.insert(inference_overrides.begin(), eval_inference.overrides.begin(),
+                                 eval_inference.overrides.end());
+      configs.inference = config::load_file<snn_inference::SnnInferenceConfig>(eval_inference.config, inference_overrides);
+      dds::ShutdownSignal shutdown;
+      return harness::evaluate_in_process(ev, world, configs, [&] { return shutdown.requested(); });
+    }
+    if (!eval_service_set.empty()) throw std::invalid_argument("--service-set needs --in-process (over DDS the services have their own configs)");
     const auto inference = eval_inference.load();
     ev.connect_timeout_s = cfg.connect_timeout_s;
     dds::NodeRuntime rt = dds::make_node_runtime(options);

@@ -1,8 +1,6 @@
 #include "camera_image_frame.hpp"
 
-#include "spikeservo/camera/frame_annotation.hpp"
-
-#include <fmt/format.h>
+#include "spikeservo/evaluator/eval_recording.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -16,11 +14,9 @@ cv::Mat annotated_camera_image(const msg::CameraImage& m) {
   }
   // The Mat only views the sample's bytes; annotate_frame copies them into its result.
   const cv::Mat grey(m.height(), m.width(), CV_8UC1, const_cast<std::uint8_t*>(m.data().data()), m.row_stride());
-  camera::FrameMarks marks;
-  marks.visible = m.visible();
-  std::copy(m.corners_px().begin(), m.corners_px().end(), marks.corners_px.begin());
-  marks.label = fmt::format("episode {} step {}: marker {}", m.episode_id(), m.step(), m.visible() ? "seen" : "lost");
-  return camera::annotate_frame(grey, marks);
+  std::array<float, 8> corners{};
+  std::copy(m.corners_px().begin(), m.corners_px().end(), corners.begin());
+  return annotated_frame(grey, m.episode_id(), m.step(), m.visible(), corners);
 }
 
 }  // namespace spikeservo::evaluator

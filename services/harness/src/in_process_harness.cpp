@@ -15,8 +15,10 @@ namespace {
 class InProcessPort final : public physics::LockstepPort {
  public:
   InProcessPort(expert::PidExpert& expert, camera::CameraPipeline* camera, snn_inference::SnnInference* snn,
-                const std::map<CommandSource, CommandScript>& providers, EpisodeRecord& rec, bool record)
-      : expert_(expert), camera_(camera), snn_(snn), providers_(providers), rec_(rec), record_(record) {
+                const std::map<CommandSource, CommandScript>& providers, const FrameHook& frame_hook,
+                EpisodeRecord& rec, bool record)
+      : expert_(expert), camera_(camera), snn_(snn), providers_(providers), frame_hook_(frame_hook), rec_(rec),
+        record_(record) {
     answers_.reserve(2 + providers.size());
   }
 
@@ -32,6 +34,7 @@ class InProcessPort final : public physics::LockstepPort {
     }
     if (camera_ != nullptr) {
       const FeatureVector& f = camera_->process(state);
+      if (frame_hook_) frame_hook_(f, *camera_);
       if (record_) rec_.features.push_back(f);
       if (snn_ != nullptr) {
         auto a = snn_->step(f);
@@ -57,6 +60,7 @@ class InProcessPort final : public physics::LockstepPort {
   camera::CameraPipeline* camera_;
   snn_inference::SnnInference* snn_;
   const std::map<CommandSource, CommandScript>& providers_;
+  const FrameHook& frame_hook_;
   EpisodeRecord& rec_;
   bool record_;
   std::vector<VelocityCommand> answers_;
@@ -105,7 +109,8 @@ EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<con
   }
   sim_.start(request);
   for (const auto& s : selections) sim_.submit_source_select(s);
-  InProcessPort port(expert_, camera_ ? &*camera_ : nullptr, snn_ ? &*snn_ : nullptr, providers_, rec, record);
+  InProcessPort port(expert_, camera_ ? &*camera_ : nullptr, snn_ ? &*snn_ : nullptr, providers_, frame_hook_, rec,
+                     record);
   physics::LockstepEpisode(sim_, /*await_features=*/false, 0.0).run(port);
   if (record) rec.states.push_back(sim_.state());
   rec.status = sim_.finish_status();

@@ -10,7 +10,7 @@
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
 #include "spikeservo/msgs/adapters.hpp"
-#include "spikeservo/snn_learner/progress_line.hpp"
+#include "spikeservo/snn_learner/training_progress.hpp"
 #include "spikeservo/snn_learner/snn_learner.hpp"
 
 #include <spdlog/spdlog.h>
@@ -92,13 +92,9 @@ class LearnerNode {
     reporter_.set_state(dds::NodeState::Starting);
     reporter_.refuse_duplicate();  // one learner per domain
     if (!connect()) return shutdown_.requested() ? 0 : 1;
-    announce();
+    for (const SnnWeightsUpdate& w : learner_.announcements()) publish_weights(w);
     const auto& cfg = learner_.config();
-    const std::uint32_t first = learner_.episodes_handled();
-    double steps_left = 0;
-    for (std::uint32_t i = first; i < cfg.episodes; ++i) steps_left += curriculum_steps(cfg.curriculum, i, cfg.episodes);
-    progress_ = Progress{first, cfg.episodes, 0, steps_left, 0};
-    t0_ = Clock::now();
+    progress_.emplace(cfg, learner_.episodes_handled(), stdout, tty_);
     reporter_.set_state(dds::NodeState::Running);
 
     while (!learner_.done() && !shutdown_.requested()) {
@@ -127,11 +123,11 @@ class LearnerNode {
                                              last_failure_.first, last_failure_.second,
                                              learner_.checkpoint_dir().string()));
       }
-      train_ready();
+      learner_.train_ready([&](const SnnWeightsUpdate& w) { publish_weights(w); },
+                           [&](const EpisodeRecord& r) { show(r); });
       reporter_.publish_if_due();
     }
-    if (tty_) std::fputc('\n', stdout);
-    std::fflush(stdout);
+    progress_->finish();
     reporter_.set_state(dds::NodeState::Stopping);
     reporter_.publish_now();
     if (!learner_.done()) {
@@ -140,7 +136,7 @@ class LearnerNode {
       return 0;
     }
     spdlog::info("trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}", learner_.trainer().episodes(),
-                 learner_.dropped_attempts(), progress_.elapsed_s,
+                 learner_.dropped_attempts(), progress_->progress().elapsed_s,
                  (learner_.checkpoint_dir() / "latest.safetensors").string());
     return 0;
   }
@@ -220,16 +216,6 @@ class LearnerNode {
     return true;
   }
 
-  // The weights every plan can still be pinned to, oldest first (after a resume snn_inference may
-  // have none of them), then the newest, which the topic keeps latched.
-  void announce() {
-    const SnnWeightsUpdate newest = learner_.announce();
-    for (const std::uint32_t v : learner_.pinnable_versions()) {
-      if (v != newest.version) publish_weights(learner_.published(v));
-    }
-    publish_weights(newest);
-  }
-
   void start(WorkerLink& w, const Assignment& a) {
     discard(w);  // leftovers of an earlier attempt must not count for this one
     const EpisodePlan& plan = learner_.plan_at(a.index);
@@ -302,25 +288,6 @@ class LearnerNode {
     last_failure_ = {w.name(), why};
   }
 
-  // Trains whatever is next in episode order; publishes and checkpoints as due.
-  void train_ready() {
-    while (const auto v = learner_.judge_next()) {
-      if (*v == Verdict::Retry) continue;
-      // The checkpoint goes first: if the learner dies between the two, the resumed run
-      // re-announces the version the checkpoint names, and snn_inference withdraws any newer one.
-      std::optional<SnnWeightsUpdate> weights;
-      if (learner_.publish_due()) weights = learner_.publish();
-      if (learner_.checkpoint_due()) learner_.checkpoint();
-      if (weights) publish_weights(*weights);
-      const std::uint32_t steps = learner_.last_record().num_steps;
-      progress_.done = learner_.episodes_handled();
-      progress_.steps_done += steps;
-      progress_.steps_left -= steps;
-      progress_.elapsed_s = std::chrono::duration<double>(Clock::now() - t0_).count();
-      show(progress_);
-    }
-  }
-
   void drain(WorkerLink& w, Clock::time_point now) {
     EpisodeRecorder* r = w.attempt ? &w.attempt->recorder : nullptr;
     while (w.features.take(features_msg_)) {
@@ -345,25 +312,10 @@ class LearnerNode {
                  w.episodes_trained);
   }
 
-  void show(const Progress& p) {
-    const EpisodeRecord& r = learner_.last_record();
-    const std::string extra =
-        r.trained ? fmt::format("loss {:.4f}  rate {:.3f}  err {:.2f} m", r.loss.total, r.loss.rbar, r.final_error_m)
-                  : std::string("episode skipped");
+  void show(const EpisodeRecord& r) {
+    progress_->handled(r);
     reporter_.set_progress(r.episode_id, r.steps_completed);
-    reporter_.set_detail(fmt::format("episode {}/{} ETA {} {}", p.done, p.total, format_eta(p), extra));
-    reporter_.publish_if_due();
-    const auto now = Clock::now();
-    if (tty_) {
-      if (now - last_shown_ < 250ms && p.done < p.total) return;
-      std::fprintf(stdout, "\r%s\033[K", format_progress(p, extra, 120).c_str());
-    } else {
-      const std::uint32_t every = std::max<std::uint32_t>(1, p.total / 20);
-      if (p.done % every != 0 && p.done < p.total) return;
-      std::fprintf(stdout, "%s\n", format_progress(p, extra, 120).c_str());
-    }
-    std::fflush(stdout);
-    last_shown_ = now;
+    reporter_.set_detail(progress_->detail(r));
   }
 
   dds::ShutdownSignal& shutdown_;
@@ -380,20 +332,15 @@ class LearnerNode {
   std::optional<Clock::time_point> none_up_since_;
   std::pair<std::string, std::string> last_failure_;  // worker, why
   EpisodeIds ids_;  // unique to this process: a restarted learner never reuses an id physics has seen
-  Progress progress_{};
-  Clock::time_point t0_{};
   bool tty_ = false;
-  Clock::time_point last_shown_{};
+  std::optional<TrainingProgress> progress_;
 };
 
 }  // namespace
 
 int run_learner_node(const ServiceOptions& base, const LearnerRunOptions& run) {
   ServiceOptions options = base;
-  if (run.episodes) options.overrides.push_back(fmt::format("episodes={}", *run.episodes));
-  if (run.dagger_beta) options.overrides.push_back(fmt::format("dagger.beta={}", *run.dagger_beta));
-  if (!run.run_dir.empty()) options.overrides.push_back("run_dir=" + run.run_dir);
-  if (run.workers) options.overrides.push_back(fmt::format("workers={}", *run.workers));
+  run.append_overrides(options.overrides);
   const auto world = options.load_world();
   const auto cfg = options.load_config<LearnerConfig>();
   if (options.print_config_if_requested(cfg)) return 0;

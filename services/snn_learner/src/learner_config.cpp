@@ -50,4 +50,11 @@ std::uint32_t curriculum_steps(const CurriculumConfig& c, std::uint32_t index, s
   return static_cast<std::uint32_t>(std::lround(steps));
 }
 
+void LearnerRunOptions::append_overrides(std::vector<std::string>& overrides) const {
+  if (episodes) overrides.push_back(fmt::format("episodes={}", *episodes));
+  if (dagger_beta) overrides.push_back(fmt::format("dagger.beta={}", *dagger_beta));
+  if (!run_dir.empty()) overrides.push_back("run_dir=" + run_dir);
+  if (workers) overrides.push_back(fmt::format("workers={}", *workers));
+}
+
 }  // namespace spikeservo::learner

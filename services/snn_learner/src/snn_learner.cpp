@@ -385,6 +385,31 @@ std::vector<std::uint32_t> SnnLearner::pinnable_versions() const {
   return v;
 }
 
+std::vector<SnnWeightsUpdate> SnnLearner::announcements() {
+  SnnWeightsUpdate newest = announce();
+  std::vector<SnnWeightsUpdate> out;
+  for (const std::uint32_t v : pinnable_versions()) {
+    if (v != newest.version) out.push_back(published(v));
+  }
+  out.push_back(std::move(newest));
+  return out;
+}
+
+std::uint32_t SnnLearner::train_ready(const std::function<void(const SnnWeightsUpdate&)>& deliver,
+                                      const std::function<void(const EpisodeRecord&)>& handled) {
+  std::uint32_t n = 0;
+  while (const auto v = judge_next()) {
+    if (*v == Verdict::Retry) continue;
+    std::optional<SnnWeightsUpdate> weights;
+    if (publish_due()) weights = publish();
+    if (checkpoint_due()) checkpoint();
+    if (weights) deliver(*weights);
+    ++n;
+    handled(record_);
+  }
+  return n;
+}
+
 std::vector<std::uint32_t> SnnLearner::kept_versions() const {
   std::vector<std::uint32_t> v = scheduler_.recent_versions();
   v.push_back(version_);

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <functional>
 #include <initializer_list>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -121,8 +122,13 @@ class Reader final : public ReaderBase {
 // first request. A heuristic: the remote side's match cannot be seen from here, and one lost
 // discovery message is repaired only at the next discovery heartbeat (1 s); a run that still
 // misses samples must notice it (the learner re-runs the attempt, the evaluator stops).
-bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
+bool wait_for_settled_matches(std::span<const EndpointInfo* const> endpoints, std::chrono::milliseconds settle,
                               std::chrono::milliseconds limit, const std::function<bool()>& keep_waiting);
+inline bool wait_for_settled_matches(std::initializer_list<const EndpointInfo*> endpoints, std::chrono::milliseconds settle,
+                                     std::chrono::milliseconds limit, const std::function<bool()>& keep_waiting) {
+  return wait_for_settled_matches(std::span<const EndpointInfo* const>(endpoints.begin(), endpoints.size()), settle, limit,
+                                  keep_waiting);
+}
 // Long enough for the other side of a discovery exchange on a loaded 2-core machine (it takes a
 // few milliseconds when idle), short against a run's connect; and how long to wait at most.
 inline constexpr std::chrono::milliseconds kMatchSettle{500};

@@ -31,6 +31,8 @@ namespace spikeservo::harness {
 using CommandProvider = std::function<VelocityCommand(const VehicleState&)>;
 // The same, sending any number of commands (none: no answer) in order, as a DDS writer could.
 using CommandScript = std::function<std::vector<VelocityCommand>(const VehicleState&)>;
+// Sees each camera frame with the Features made from it (the camera service's CameraImage).
+using FrameHook = std::function<void(const FeatureVector&, const camera::CameraPipeline&)>;
 
 struct EpisodeRecord {
   EpisodeStatus status;
@@ -50,6 +52,7 @@ class InProcessHarness {
   // camera). Weights: load_file() or offer() on the returned core.
   snn_inference::SnnInference& add_snn(const snn_inference::SnnInferenceConfig& config);
   void set_provider(CommandSource source, CommandProvider provider);
+  void set_frame_hook(FrameHook hook) { frame_hook_ = std::move(hook); }
   void set_script(CommandSource source, CommandScript script);
 
   // Runs one episode. `selections` are submitted before State(0): a next-step selection applies
@@ -67,6 +70,7 @@ class InProcessHarness {
   std::optional<camera::CameraPipeline> camera_;
   std::optional<snn_inference::SnnInference> snn_;
   std::map<CommandSource, CommandScript> providers_;
+  FrameHook frame_hook_;
 };
 
 // ||final position - target|| [m].

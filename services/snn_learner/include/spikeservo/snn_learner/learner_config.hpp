@@ -7,8 +7,10 @@
 #include "spikeservo/snn/snn_config.hpp"
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace spikeservo::learner {
 
@@ -93,5 +95,18 @@ struct LearnerConfig {
 
 // Rollout length of episode `index` (0-based) under `c` for a run of `episodes` episodes.
 std::uint32_t curriculum_steps(const CurriculumConfig& c, std::uint32_t index, std::uint32_t episodes);
+
+// The run options every training driver takes (snn_learner, `spikeservo train --in-process`,
+// deploy/train.sh): each one set overrides its config key.
+struct LearnerRunOptions {
+  bool resume = false;
+  std::string run_dir;                    // run_dir
+  std::optional<std::uint32_t> episodes;  // episodes
+  std::optional<double> dagger_beta;      // dagger.beta
+  std::optional<std::uint32_t> workers;   // workers
+
+  // As --set overrides, appended after the caller's (so they win).
+  void append_overrides(std::vector<std::string>& overrides) const;
+};
 
 }  // namespace spikeservo::learner

@@ -24,10 +24,12 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace spikeservo::learner {
 
@@ -122,6 +124,18 @@ class SnnLearner {
   SnnWeightsUpdate published(std::uint32_t version) const;
   // The versions plans can still be pinned to, oldest first, without repeats (the newest among them).
   [[nodiscard]] std::vector<std::uint32_t> pinnable_versions() const;
+  // What to hand every worker's snn_inference at the start of a run, in order: each version a
+  // plan can still be pinned to (after a resume they may have none), then announce()'s packet,
+  // which the latched topic keeps.
+  std::vector<SnnWeightsUpdate> announcements();
+
+  // The one rule for what follows a result, for every driver (DDS node, in-process): judges the
+  // results that are in, in index order; after each Train or Skip it publishes and checkpoints as
+  // due (the checkpoint first: a learner dying between the two re-announces the version the
+  // checkpoint names), hands the new weights to `deliver` and calls `handled`. Returns how many
+  // episodes were handled.
+  std::uint32_t train_ready(const std::function<void(const SnnWeightsUpdate&)>& deliver,
+                            const std::function<void(const EpisodeRecord&)>& handled);
   // training_state + latest weights (atomic), log flushed; published-v files no plan can still
   // be pinned to are pruned. Plans in flight are not part of it: a resumed run flies them again.
   void checkpoint();
