@@ -4,12 +4,14 @@
 // bit-identical to the same run on one host over shared memory.
 #include "spikeservo/testing/netns_hosts.hpp"
 #include "spikeservo/testing/service_set.hpp"
+#include "spikeservo/testing/temp_dir.hpp"
 #include "spikeservo/testing/training_run.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <map>
+#include <set>
 #include <string>
 
 namespace spikeservo {
@@ -55,6 +57,38 @@ TEST(MultiHostTest, TrainingAndEvaluationAcrossThreeHostsSeeEveryStepAndMatchThe
   ServiceSet local_services(testing::training_services(), testing::training_args());
   ASSERT_TRUE(local_services.ok()) << local_services.up_result().err;
   testing::expect_identical_runs(spread, testing::train_and_evaluate(local_services));
+}
+
+// Whole workers on hosts of their own: worker 1 on h2, worker 2 on h3, the discovery server, the
+// learner and the evaluator on h1. The training and the evaluation over two workers must equal
+// the same ones with two closed loops in one process (which WorkersTest shows equal to two
+// workers on one host over shared memory).
+TEST(MultiHostTest, TwoWorkersOnTwoHostsTrainAndEvaluateExactlyAsTwoWorkersInOneProcess) {
+  if (geteuid() != 0) GTEST_SKIP() << "network namespaces need root (CI runs as root)";
+  NetnsHosts hosts(3);
+  ASSERT_EQ(hosts.up_result().exit_code, 0) << hosts.up_result().err;
+  const std::map<std::string, std::string> placement = {
+      {"SPIKESERVO_DDS_PROFILE", "spikeservo_discovery_client"},
+      {"SPIKESERVO_DISCOVERY_SERVER", NetnsHosts::address(1) + ":11811"},
+      {"SPIKESERVO_PLACE_DISCOVERY", hosts.ns("h1")},
+      {"SPIKESERVO_PLACE_W1", hosts.ns("h2")},
+      {"SPIKESERVO_PLACE_W2", hosts.ns("h3")}};
+  testing::TrainingRun spread;
+  {
+    ServiceSet services(testing::training_services(), testing::training_args(), placement, "--workers 2");
+    ASSERT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
+    for (const auto& [worker, host] : {std::pair{"w1", "h2"}, std::pair{"w2", "h3"}}) {
+      for (const auto& svc : testing::training_services()) {
+        EXPECT_EQ(testing::netns_of(services.pid(std::string(worker) + "/" + svc)), hosts.ns(host)) << worker << " " << svc;
+      }
+    }
+    spread = testing::train_and_evaluate(services, hosts.on("h1"), "", 2);
+  }
+  std::set<std::string> flew;
+  for (const auto& l : spread.trained) flew.insert(l.value("worker", std::string()));
+  EXPECT_EQ(flew, (std::set<std::string>{"w1", "w2"})) << "both hosts' workers flew";
+  const testing::TempDir dir("spikeservo-multihost");
+  testing::expect_identical_runs(spread, testing::train_and_evaluate_in_process(dir.path(), 2));
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Training throughput against the number of worker sets, side by side in one run: for each mode
 # and each N given, deploy/train.sh --workers N (multi-process: every service its own process,
-# over DDS) or `spikeservo train --in-process --workers N` (one process, a thread per worker),
+# over DDS), netns-hosts (the same, worker i on a network-namespace host of its own and the
+# learner with the discovery server on another, over UDP; needs root) or
+# `spikeservo train --in-process --workers N` (one process, a thread per worker),
 # camera in the loop, DAgger 0.5 from episode 0, the same plan for each. Prints a markdown table:
 # mode, N, episodes trained, control steps, wall time (from start to end, for multi-process with
 # services up and down), training time (the learner's, from its first request to its last
@@ -40,11 +42,26 @@ for n in $counts; do
       SPIKESERVO_DOMAIN=${SPIKESERVO_DOMAIN:-77} bash "$root/deploy/train.sh" --workers "$n" --episodes "$episodes" \
         --dagger 0.5 --run-dir "$dir" -- "${curriculum[@]}" >"$dir.out" 2>&1 || { cat "$dir.out" >&2; die "training with $n workers failed"; }
       learner_log=$dir/snn_learner.log ;;
+    netns-hosts)
+      [ "$(id -u)" -eq 0 ] || die "netns-hosts needs root"
+      [ "$n" -ge 2 ] || die "netns-hosts places whole workers: give it 2 or more"
+      hosts=(h0)
+      for ((i = 1; i <= n; i++)); do hosts+=("h$i"); done
+      bash "$root/deploy/netns.sh" up ssbench "${hosts[@]}" >/dev/null
+      place=(SPIKESERVO_DDS_PROFILE=spikeservo_discovery_client SPIKESERVO_DISCOVERY_SERVER=10.231.0.1:11811
+             SPIKESERVO_PLACE_DISCOVERY=ssbench-h0 SPIKESERVO_PLACE_CLI=ssbench-h0)
+      for ((i = 1; i <= n; i++)); do place+=("SPIKESERVO_PLACE_W$i=ssbench-h$i"); done
+      rc=0
+      ip netns exec ssbench-h0 env "${place[@]}" SPIKESERVO_DOMAIN=${SPIKESERVO_DOMAIN:-77} bash "$root/deploy/train.sh" \
+        --workers "$n" --episodes "$episodes" --dagger 0.5 --run-dir "$dir" -- "${curriculum[@]}" >"$dir.out" 2>&1 || rc=$?
+      bash "$root/deploy/netns.sh" down ssbench
+      [ $rc -eq 0 ] || { cat "$dir.out" >&2; die "training with $n workers on namespace hosts failed"; }
+      learner_log=$dir/snn_learner.log ;;
     in-process)
       "$build_dir/bin/spikeservo" train --in-process --workers "$n" --episodes "$episodes" --dagger 0.5 \
         --run-dir "$dir" "${curriculum[@]}" >"$dir.out" 2>"$dir.err" || { cat "$dir.err" >&2; die "in-process training with $n workers failed"; }
       learner_log=$dir.err ;;
-    *) die "unknown mode $mode (multi-process, in-process)" ;;
+    *) die "unknown mode $mode (multi-process, netns-hosts, in-process)" ;;
   esac
   end=$(date +%s.%N)
   row=$(python3 - "$dir/train_log.jsonl" "$learner_log" "$start" "$end" "$n" "${first_rate:-0}" <<'PY'

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 
 namespace spikeservo::testing {
 
@@ -15,40 +16,78 @@ std::vector<std::string> training_services() { return {"physics", "camera", "exp
 
 std::map<std::string, std::string> training_args() { return {{"physics", "--set lockstep.await_features=true"}}; }
 
-TrainingRun train_and_evaluate(const ServiceSet& services, const std::string& on_host, const std::string& extra_env) {
+namespace {
+
+std::string training_flags(const fs::path& run_dir, std::uint32_t workers) {
+  return " --workers " + std::to_string(workers) + " --episodes " + std::to_string(kTrainingEpisodes) +
+         " --dagger 0.5 --set curriculum.start_steps=" + std::to_string(kTrainingSteps) +
+         " --set curriculum.end_steps=" + std::to_string(kTrainingSteps) +
+         " --set snn.training.optimiser.lr=0.003 --run-dir " + shell_quote(run_dir.string());
+}
+
+std::string evaluation_flags(const fs::path& weights, const fs::path& out, std::uint32_t workers) {
+  return " evaluate --workers " + std::to_string(workers) + " --weights " + shell_quote(weights.string()) +
+         " --poses 1 --steps " + std::to_string(kEvaluationSteps) + " --seed 9 --frames 0 --out " +
+         shell_quote(out.string());
+}
+
+// Runs `train` and then `evaluate` (commands writing into `dir`/train and `dir`/eval) and reads what
+// they wrote.
+TrainingRun collect(const std::function<CommandResult(const fs::path&)>& train,
+                    const std::function<CommandResult(const fs::path&, const fs::path&)>& evaluate, const fs::path& dir) {
   TrainingRun out;
-  const std::string env = services.env_prefix() + " " + extra_env + " " + on_host;
-  const fs::path train = services.run_dir() / "train", eval = services.run_dir() / "eval";
-  const auto learner = run_command(
-      env + bin_path("spikeservo_snn_learner") + " --episodes " + std::to_string(kTrainingEpisodes) +
-          " --dagger 0.5 --set curriculum.start_steps=" + std::to_string(kTrainingSteps) +
-          " --set curriculum.end_steps=" + std::to_string(kTrainingSteps) +
-          " --set snn.training.optimiser.lr=0.003 --set connect_timeout_s=30 --run-dir " + shell_quote(train.string()),
-      100s);  // an idle run takes a few seconds; 100 s stays inside the callers' ctest TIMEOUTs
+  const fs::path train_dir = dir / "train", eval_dir = dir / "eval";
+  const auto learner = train(train_dir);
   out.logs = learner.err;
   EXPECT_EQ(learner.exit_code, 0) << learner.out << learner.err;
-  for (const auto& line : read_jsonl(train / "train_log.jsonl")) {
+  for (const auto& line : read_jsonl(train_dir / "train_log.jsonl")) {
     if (line["trained"].get<bool>()) {
       out.trained.push_back(line);
     } else {
       ++out.dropped;
     }
   }
-  out.weights = read_bytes(train / "checkpoints" / "latest.safetensors");
-  // 30 s for each wait: discovery and (secure profiles) authentication take seconds under load.
-  const auto evaluate = run_command(
-      env + bin_path("spikeservo") + " evaluate --weights " +
-          shell_quote((train / "checkpoints" / "latest.safetensors").string()) + " --poses 1 --steps " +
-          std::to_string(kEvaluationSteps) + " --seed 9 --frames 0 --out " + shell_quote(eval.string()) +
-          " --set connect_timeout_s=30 --set start_timeout_s=30 --set ack_timeout_s=30",
-      60s);
-  EXPECT_EQ(evaluate.exit_code, 0) << evaluate.out << evaluate.err;
-  out.summary = nlohmann::json::parse(BackgroundProcess::read_text(eval / "summary.json"), nullptr, false);
+  out.weights = read_bytes(train_dir / "checkpoints" / "latest.safetensors");
+  const auto evaluation = evaluate(train_dir / "checkpoints" / "latest.safetensors", eval_dir);
+  EXPECT_EQ(evaluation.exit_code, 0) << evaluation.out << evaluation.err;
+  out.summary = nlohmann::json::parse(BackgroundProcess::read_text(eval_dir / "summary.json"), nullptr, false);
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(eval / "runs", ec)) {
+  for (const auto& e : fs::directory_iterator(eval_dir / "runs", ec)) {
     out.runs[e.path().filename().string()] = BackgroundProcess::read_text(e.path());
   }
   return out;
+}
+
+}  // namespace
+
+TrainingRun train_and_evaluate(const ServiceSet& services, const std::string& on_host, const std::string& extra_env,
+                               std::uint32_t workers) {
+  const std::string env = services.env_prefix() + " " + extra_env + " " + on_host;
+  return collect(
+      [&](const fs::path& train) {
+        // An idle run takes a few seconds; 100 s stays inside the callers' ctest TIMEOUTs.
+        return run_command(env + bin_path("spikeservo_snn_learner") + training_flags(train, workers) +
+                               " --set connect_timeout_s=30",
+                           100s);
+      },
+      [&](const fs::path& weights, const fs::path& eval) {
+        // 30 s for each wait: discovery and (secure profiles) authentication take seconds under load.
+        return run_command(env + bin_path("spikeservo") + evaluation_flags(weights, eval, workers) +
+                               " --set connect_timeout_s=30 --set start_timeout_s=30 --set ack_timeout_s=30",
+                           60s);
+      },
+      services.run_dir());
+}
+
+TrainingRun train_and_evaluate_in_process(const fs::path& dir, std::uint32_t workers) {
+  return collect(
+      [&](const fs::path& train) {
+        return run_command(bin_path("spikeservo") + " train --in-process" + training_flags(train, workers), 60s);
+      },
+      [&](const fs::path& weights, const fs::path& eval) {
+        return run_command(bin_path("spikeservo") + evaluation_flags(weights, eval, workers) + " --in-process", 60s);
+      },
+      dir);
 }
 
 void expect_identical_runs(const TrainingRun& spread, const TrainingRun& local) {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -34,9 +35,13 @@ std::map<std::string, std::string> training_args();
 // Trains kTrainingEpisodes episodes of kTrainingSteps steps, then evaluates the result from one
 // pose, against `services` (started with training_services() and training_args()). The learner
 // and the evaluator run with `services`' environment plus `extra_env` ("NAME=value ..."), prefixed
-// by `on_host` (e.g. NetnsHosts::on("h3"), or "" for this host's own network).
+// by `on_host` (e.g. NetnsHosts::on("h3"), or "" for this host's own network). With `workers` > 1
+// both drive that many worker sets (namespaces w1..wN; the ServiceSet started with --workers N).
 TrainingRun train_and_evaluate(const ServiceSet& services, const std::string& on_host = "",
-                               const std::string& extra_env = "");
+                               const std::string& extra_env = "", std::uint32_t workers = 1);
+// The same training and evaluation with `spikeservo train/evaluate --in-process` (N closed loops
+// on threads, no DDS), in `dir`.
+TrainingRun train_and_evaluate_in_process(const std::filesystem::path& dir, std::uint32_t workers);
 
 // gtest expectations: both runs saw every step of every episode without a missed deadline and
 // without a dropped attempt, some episodes were flown by the SNN, and their losses, trained
