@@ -413,7 +413,7 @@ std::map<std::string, std::vector<std::string>> service_overrides(const std::vec
 // The learner's core and N whole closed loops in this process (in_process_training.hpp). Configs
 // come from where the services take theirs (the config directory), so the run equals a
 // multi-process one started from it with the same settings.
-int train_in_process(const TrainArgs& a, const WorldConfig& world) {
+int train_in_process(const TrainArgs& a, const WorldConfig& world, bool print_config) {
   if (!a.in_process) {
     throw std::invalid_argument("spikeservo train runs in this process (--in-process); to train over DDS, with "
                                 "the services as processes, use deploy/train.sh");
@@ -422,6 +422,10 @@ int train_in_process(const TrainArgs& a, const WorldConfig& world) {
   a.run.append_overrides(overrides);
   const auto cfg = config::load_file<learner::LearnerConfig>(config_dir() / "snn_learner.yaml", overrides);
   const auto configs = harness::ClosedLoopConfigs::load(config_dir(), service_overrides(a.service_overrides));
+  if (print_config) {  // the learner's, as snn_learner --print-config prints it
+    std::fputs((config::to_yaml_string(cfg) + "\n").c_str(), stdout);
+    return 0;
+  }
   learner::SnnLearner learner(cfg, world.task);
   if (a.run.resume) {
     learner.resume();
@@ -434,8 +438,8 @@ int train_in_process(const TrainArgs& a, const WorldConfig& world) {
                static_cast<unsigned long long>(cfg.seed), cfg.workers, cfg.workers == 1 ? "" : "s",
                learner.run_dir().string().c_str());
   dds::ShutdownSignal shutdown;
-  learner::TrainingProgress progress(cfg, learner.episodes_handled(), stdout, isatty(STDOUT_FILENO) == 1);
   harness::InProcessTraining training(learner, world, configs);
+  learner::TrainingProgress progress(cfg, learner.episodes_handled(), stdout, isatty(STDOUT_FILENO) == 1);
   const bool done = training.run([&] { return shutdown.requested(); },
                                  [&](const learner::EpisodeRecord& r) { progress.handled(r); });
   progress.finish();
@@ -602,7 +606,7 @@ int run(int argc, char** argv) {
     return weights_publish(packet, cfg, rt);
   }
   if (report_cmd->parsed()) return report(report_dir, report_train_log);
-  if (train_cmd->parsed()) return train_in_process(tr, world);
+  if (train_cmd->parsed()) return train_in_process(tr, world, options.print_config);
   if (topics_cmd->parsed()) return print_topics(topics_json, resolve_namespace(options.ns));
   if (eval_cmd->parsed()) {
     if (ev.in_process) {

@@ -93,7 +93,8 @@ class DdsFleet final : public EvalFleet {
     }
     // Every worker's snn_inference must hold the weights.
     if (!weights_.wait_for_matched(static_cast<int>(links_.size()), t)) {
-      return fmt::format("snn_inference in each of the {} workers (SnnWeights readers)", links_.size());
+      return links_.size() == 1 ? std::string("snn_inference (SnnWeights reader)")
+                                : fmt::format("snn_inference in each of the {} workers (SnnWeights readers)", links_.size());
     }
     std::vector<const dds::EndpointInfo*> all{&weights_};
     for (const auto& l : links_) {
@@ -155,7 +156,9 @@ class DdsFleet final : public EvalFleet {
     const std::string what = fmt::format("episode {} ({} from pose {}, {})", r.episode_id(), to_string(r.job().controller),
                                          r.job().pose_index, l.name());
     const auto& finished = l.progress.finished();
-    if (l.progress.ending() != EpisodeProgress::Ending::Finished || !finished) {
+    if (l.progress.ending() == EpisodeProgress::Ending::NotStarted) {
+      spdlog::error("{}: physics did not start it within 30 s", what);
+    } else if (l.progress.ending() != EpisodeProgress::Ending::Finished || !finished) {
       spdlog::error("{}: no EpisodeStatus(FINISHED) in time", what);
     } else if (finished->outcome == EpisodeOutcome::Rejected) {
       throw std::runtime_error(fmt::format("physics rejected {}: {}", what, finished->reason));
@@ -222,7 +225,7 @@ int run_evaluation(const EvaluateOptions& o, const WorldConfig& world, const snn
   DdsFleet fleet(rt, o, world.task, packet.version);
   if (const auto missing = fleet.connect()) {
     std::fprintf(stderr, "spikeservo: no %s on DDS domain %d within %.0f s (start them with deploy/up.sh fly-snn "
-                         "--weights W, or up.sh --workers N)\n",
+                         "--weights W, or for N workers up.sh --workers N physics camera expert snn_inference)\n",
                  missing->c_str(), rt.participant.domain_id, o.connect_timeout_s);
     return 3;
   }

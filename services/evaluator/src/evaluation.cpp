@@ -97,6 +97,7 @@ SnnWeightsUpdate evaluation_weights(const std::filesystem::path& file, const snn
 
 int evaluate(const EvaluateOptions& o, const TaskConfig& task, const EvalConfig& cfg, std::uint32_t weights_version,
              EvalFleet& fleet) {
+  if (fleet.size() == 0 || o.poses == 0) throw std::invalid_argument("evaluate: needs a worker and a pose");
   const std::vector<EvalJob> jobs = evaluation_jobs(o.poses, o.seed, task);
   remove_earlier_results(o.out);
   std::filesystem::create_directories(o.out / "runs");

@@ -4,7 +4,10 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 #include "spikeservo/harness/worker_threads.hpp"
 
+#include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
+
+#include <cstdio>
 
 #include <memory>
 #include <optional>
@@ -51,7 +54,12 @@ class InProcessFleet final : public EvalFleet {
     w.run.reset();
     const EpisodeRequest request = evaluator::evaluation_request(job, id, o_.steps, task_, version_);
     threads_.run(worker, [&w, request] {
-      const EpisodeRecord rec = w.harness->run(request);
+      EpisodeRecord rec;
+      try {
+        rec = w.harness->run(request);
+      } catch (const std::invalid_argument& e) {  // what physics would answer with REJECTED
+        throw std::runtime_error(fmt::format("physics rejected episode {}: {}", request.episode_id, e.what()));
+      }
       EvalRecording& r = *w.recording;
       for (const VehicleState& s : rec.states) r.add_state(s);
       for (const FeatureVector& f : rec.features) r.add_features(f);

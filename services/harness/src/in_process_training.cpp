@@ -2,6 +2,8 @@
 
 #include "spikeservo/common/worker_namespace.hpp"
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <optional>
 #include <stdexcept>
@@ -88,7 +90,12 @@ void InProcessTraining::start(std::size_t worker, const learner::Assignment& a) 
       if (r.outcome == snn_inference::OfferOutcome::Rejected) throw std::runtime_error(r.message);
     }
     const auto t0 = std::chrono::steady_clock::now();
-    EpisodeRecord rec = w.harness->run(request);
+    EpisodeRecord rec;
+    try {
+      rec = w.harness->run(request);
+    } catch (const std::invalid_argument& e) {  // what physics would answer with REJECTED
+      throw std::runtime_error(fmt::format("physics rejected episode {}: {}", request.episode_id, e.what()));
+    }
     rec.status.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     learner::Attempt& flying = *w.attempt;
     for (const FeatureVector& f : rec.features) flying.recorder.add_features(f);

@@ -10,6 +10,8 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 

@@ -4,8 +4,9 @@
 // snn_inference's core), each on its own thread. The learner keeps its rules (plans by index,
 // results trained in index order, DAgger episodes pinned to a version by index; snn_learner.hpp),
 // so the run is bit-identical to the multi-process one with the same settings and N: the same
-// weights tensors, the same losses in train_log.jsonl, the same run directory layout. Only the
-// time fields differ, and no deadline is ever missed.
+// weights tensors, the same trained episodes (seed, pinned version, losses, final error) in
+// train_log.jsonl, the same run directory layout. Episode ids, worker names and time fields are
+// transport's, and in process no sample is late (no re-run attempt, no missed deadline).
 
 #include "spikeservo/common/episode_ids.hpp"
 #include "spikeservo/common/world_config.hpp"
