@@ -109,6 +109,12 @@ TEST(WorkersTest, TwoWorkersTrainTheSameWeightsWithBothFlyingWithOneAndWithOneKi
   ServiceSet set(kWorkerServices, kArgs, {}, "--workers 2");
   ASSERT_TRUE(set.ok()) << set.up_result().out << set.up_result().err;
   for (const char* w : {"w1", "w2"}) ASSERT_TRUE(testing::alive(worker_pid(set, w, "physics"))) << w;
+  const auto status = set.cli("status");
+  for (const char* w : {"w1", "w2"}) {
+    EXPECT_THAT(status.out, HasSubstr(std::string("worker ") + w + ": idle episode 0 step 0; physics, camera, expert, "
+                                      "snn_inference up\n"))
+        << status.out << status.err;
+  }
 
   auto cli = std::async(std::launch::async, [&] { return set.cli("episode --steps 20 --seed 3 --set connect_timeout_s=3"); });
   const Training both = train(set, set.run_dir() / "both", 2, "--set connect_timeout_s=30");

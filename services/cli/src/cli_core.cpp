@@ -1,7 +1,14 @@
 #include "spikeservo/cli/cli_core.hpp"
 
-#include <algorithm>
+#include "spikeservo/common/worker_namespace.hpp"
+
 #include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <array>
+#include <map>
+#include <string_view>
 
 namespace spikeservo::cli {
 
@@ -13,6 +20,33 @@ std::string_view node_state_name(std::uint8_t state) {
     case 3: return "stopping";
     default: return "?";
   }
+}
+
+std::vector<std::string> worker_lines(const std::vector<NodeReport>& nodes) {
+  static constexpr std::array<std::string_view, 4> kServices{"physics", "camera", "expert", "snn_inference"};
+  std::map<std::string, std::map<std::string, const NodeReport*>> by_worker;
+  for (const NodeReport& n : nodes) {
+    const std::string_view ns = namespace_of(n.node);
+    if (ns.empty()) continue;
+    by_worker[std::string(ns)][n.node.substr(ns.size() + 1)] = &n;
+  }
+  std::vector<std::string> lines;
+  for (const auto& [ns, services] : by_worker) {
+    std::vector<std::string> up, missing;
+    for (const std::string_view s : kServices) (services.count(std::string(s)) ? up : missing).emplace_back(s);
+    const auto physics = services.find("physics");
+    std::string line = "worker " + ns + ": ";
+    if (physics == services.end()) {
+      line += "no physics";
+    } else {
+      const NodeReport& p = *physics->second;
+      line += fmt::format("{} episode {} step {}", node_state_name(p.state), p.episode_id, p.step);
+    }
+    if (!up.empty()) line += fmt::format("; {} up", fmt::join(up, ", "));
+    if (!missing.empty()) line += fmt::format("; {} not seen", fmt::join(missing, ", "));
+    lines.push_back(std::move(line));
+  }
+  return lines;
 }
 
 std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, const std::vector<std::string>& wanted) {

@@ -299,13 +299,9 @@ void print_status(const std::map<std::string, NodeReport>& nodes, const std::opt
                 std::string(node_state_name(n.state)).c_str(), n.episode_id, n.step,
                 fmt::format("{:.1f}s", n.uptime_s).c_str(), n.detail.c_str());
   }
-  // One line per worker (namespace): what its physics is doing.
-  for (const auto& [name, n] : nodes) {
-    const std::string_view ns = namespace_of(name);
-    if (ns.empty() || name != qualified_node_name(ns, "physics")) continue;
-    std::printf("worker %s: %s, episode %u step %u\n", std::string(ns).c_str(), std::string(node_state_name(n.state)).c_str(),
-                n.episode_id, n.step);
-  }
+  std::vector<NodeReport> seen;
+  for (const auto& [name, n] : nodes) seen.push_back(n);
+  for (const std::string& line : worker_lines(seen)) std::printf("%s\n", line.c_str());
   if (last) {
     std::printf("last episode: %u %s (%s), %u steps\n", last->episode_id, std::string(to_string(last->outcome)).c_str(),
                 last->reason.c_str(), last->steps_completed);

@@ -33,6 +33,17 @@ TEST(MissingWiringTest, NamesUnseenNodesAndHalfMatchedEndpoints) {
   EXPECT_THAT(m[0], HasSubstr("physics: reader rt/spikeservo/command matched 0 of 1 peers"));
 }
 
+TEST(WorkerLinesTest, OneLinePerWorkerWithWhatItsPhysicsDoesAndWhichServicesAreUp) {
+  NodeReport p1{"w1/physics", 1, "h", 2, 12, 40, 0, "", {}};
+  NodeReport c1{"w1/camera", 2, "h", 1, 0, 0, 0, "", {}};
+  NodeReport e2{"w2/expert", 3, "h", 1, 0, 0, 0, "", {}};
+  NodeReport plain{"physics", 4, "h", 1, 0, 0, 0, "", {}};
+  EXPECT_THAT(worker_lines({e2, plain, c1, p1}),
+              ElementsAre("worker w1: running episode 12 step 40; physics, camera up; expert, snn_inference not seen",
+                          "worker w2: no physics; expert up; physics, camera, snn_inference not seen"));
+  EXPECT_TRUE(worker_lines({plain}).empty()) << "the set without namespaces has no worker lines";
+}
+
 TEST(EpisodeSummaryTest, HasTheFieldsTheIssueNamesFirst) {
   EpisodeSummaryInput in;
   in.request.seed = 3;

@@ -37,6 +37,12 @@ std::string_view node_state_name(std::uint8_t state);
 // matched fewer peers than the other wanted nodes offer on that topic. Empty = ready.
 std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, const std::vector<std::string>& wanted);
 
+// One line per worker namespace among `nodes`, sorted: what its physics is doing and which of its
+// services (physics, camera, expert, snn_inference) are up or not seen, e.g.
+// "worker w1: running episode 12 step 40; physics, camera, expert, snn_inference up". Nodes
+// without a namespace make no line.
+std::vector<std::string> worker_lines(const std::vector<NodeReport>& nodes);
+
 struct EpisodeSummaryInput {
   EpisodeRequest request;
   EpisodeStatus status;
