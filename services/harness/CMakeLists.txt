@@ -18,4 +18,4 @@ spikeservo_unit_test(in_process_training_test
   SOURCES test/in_process_training_test.cpp
   DEPS spikeservo_in_process)
 
-spikeservo_benchmark(closed_loop_bench SOURCES bench/closed_loop_bench.cpp DEPS spikeservo_harness)
+spikeservo_benchmark(closed_loop_bench SOURCES bench/closed_loop_bench.cpp DEPS spikeservo_in_process)
