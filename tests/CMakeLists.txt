@@ -67,6 +67,13 @@ spikeservo_unit_test(secure_multihost_test
 add_dependencies(secure_multihost_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera
                  spikeservo_snn_inference spikeservo_snn_learner spikeservo_test_peer)
 
+spikeservo_unit_test(sweep_test
+  SOURCES sweep_test.cpp
+  DEPS spikeservo_test_support nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 300)
+add_dependencies(sweep_test spikeservo)
+
 spikeservo_unit_test(workers_test
   SOURCES workers_test.cpp
   DEPS spikeservo_test_support nlohmann_json::nlohmann_json
