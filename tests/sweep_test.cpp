@@ -1,5 +1,6 @@
 // deploy/sweep.sh end to end, in process: recipes against training seeds, one table; a failing
 // recipe reported and never averaged; a second invocation keeps what was done.
+#include "spikeservo/testing/service_control.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/subprocess.hpp"
 #include "spikeservo/testing/temp_dir.hpp"
@@ -21,10 +22,7 @@ using ::testing::Not;
 using testing::ServiceSet;
 using testing::shell_quote;
 
-std::string read_text(const std::filesystem::path& p) {
-  std::ifstream f(p);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
+std::string read_text(const std::filesystem::path& p) { return testing::BackgroundProcess::read_text(p); }
 
 TEST(SweepTest, RecipesAgainstSeedsMakeOneTableAFailingRecipeIsReportedNotAveragedAndARerunKeepsTheRuns) {
   const testing::TempDir dir("spikeservo-sweep");

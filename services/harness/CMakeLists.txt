@@ -16,6 +16,6 @@ spikeservo_unit_test(harness_test
 
 spikeservo_unit_test(in_process_training_test
   SOURCES test/in_process_training_test.cpp
-  DEPS spikeservo_in_process)
+  DEPS spikeservo_in_process spikeservo_test_support)
 
 spikeservo_benchmark(closed_loop_bench SOURCES bench/closed_loop_bench.cpp DEPS spikeservo_in_process)

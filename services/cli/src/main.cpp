@@ -428,11 +428,7 @@ int train_in_process(const TrainArgs& a, const WorldConfig& world, bool print_co
   } else {
     learner.start_fresh();
   }
-  std::fprintf(stderr, "training %u episodes in process (curriculum %u -> %u steps, DAgger beta %g), seed %llu, %u "
-                       "worker%s, run dir %s\n",
-               cfg.episodes, cfg.curriculum.start_steps, cfg.curriculum.end_steps, cfg.dagger.beta,
-               static_cast<unsigned long long>(cfg.seed), cfg.workers, cfg.workers == 1 ? "" : "s",
-               learner.run_dir().string().c_str());
+  fmt::print(stderr, "{} (in process)\n", learner::training_start_line(cfg, learner));
   dds::ShutdownSignal shutdown;
   harness::InProcessTraining training(learner, world, configs);
   learner::TrainingProgress progress(cfg, learner.episodes_handled(), stdout, isatty(STDOUT_FILENO) == 1);
@@ -440,13 +436,10 @@ int train_in_process(const TrainArgs& a, const WorldConfig& world, bool print_co
                                  [&](const learner::EpisodeRecord& r) { progress.handled(r); });
   progress.finish();
   if (!done) {
-    std::fprintf(stderr, "stopped at episode %u of %u; the last checkpoint is in %s (continue with --resume)\n",
-                 learner.episodes_handled(), cfg.episodes, learner.checkpoint_dir().string().c_str());
+    fmt::print(stderr, "{}\n", learner::training_stopped_line(learner));
     return 0;
   }
-  fmt::print(stderr, "trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}\n", learner.trainer().episodes(),
-             learner.dropped_attempts(), progress.progress().elapsed_s,
-             (learner.checkpoint_dir() / "latest.safetensors").string());
+  fmt::print(stderr, "{}\n", learner::training_end_line(learner, progress.progress().elapsed_s));
   return 0;
 }
 

@@ -4,7 +4,6 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 #include "spikeservo/harness/worker_threads.hpp"
 
-#include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -29,9 +28,8 @@ class InProcessFleet final : public EvalFleet {
         stop_(stop), threads_(o.workers) {
     for (std::uint32_t i = 0; i < o.workers; ++i) {
       auto w = std::make_unique<Worker>();
-      w->harness = std::make_unique<InProcessHarness>(world, configs.physics, configs.expert);
-      w->harness->add_camera(configs.camera);
-      const auto offered = w->harness->add_snn(configs.inference).offer(weights);
+      w->harness = make_worker_loop(world, configs);
+      const auto offered = w->harness->snn()->offer(weights);
       if (offered.outcome == snn_inference::OfferOutcome::Rejected) throw std::runtime_error(offered.message);
       Worker* me = w.get();
       w->harness->set_frame_hook([this, me](const FeatureVector& f, const camera::CameraPipeline& camera) {
@@ -54,12 +52,7 @@ class InProcessFleet final : public EvalFleet {
     w.run.reset();
     const EpisodeRequest request = evaluator::evaluation_request(job, id, o_.steps, task_, version_);
     threads_.run(worker, [&w, request] {
-      EpisodeRecord rec;
-      try {
-        rec = w.harness->run(request);
-      } catch (const std::invalid_argument& e) {  // what physics would answer with REJECTED
-        throw std::runtime_error(fmt::format("physics rejected episode {}: {}", request.episode_id, e.what()));
-      }
+      const EpisodeRecord rec = fly_requested(*w.harness, request);
       EvalRecording& r = *w.recording;
       for (const VehicleState& s : rec.states) r.add_state(s);
       for (const FeatureVector& f : rec.features) r.add_features(f);

@@ -1,6 +1,9 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 
+#include "spikeservo/harness/closed_loop_configs.hpp"
 #include "spikeservo/physics/lockstep_episode.hpp"
+
+#include <fmt/format.h>
 
 #include <stdexcept>
 #include <vector>
@@ -115,6 +118,21 @@ EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<con
   if (record) rec.states.push_back(sim_.state());
   rec.status = sim_.finish_status();
   return rec;
+}
+
+std::unique_ptr<InProcessHarness> make_worker_loop(const WorldConfig& world, const ClosedLoopConfigs& configs) {
+  auto loop = std::make_unique<InProcessHarness>(world, configs.physics, configs.expert);
+  loop->add_camera(configs.camera);
+  loop->add_snn(configs.inference);
+  return loop;
+}
+
+EpisodeRecord fly_requested(InProcessHarness& loop, const EpisodeRequest& request) {
+  try {
+    return loop.run(request);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(fmt::format("physics rejected episode {}: {}", request.episode_id, e.what()));
+  }
 }
 
 double final_error_m(const EpisodeStatus& status, const Eigen::Vector3d& target_W) {

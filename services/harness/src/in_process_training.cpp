@@ -2,8 +2,6 @@
 
 #include "spikeservo/common/worker_namespace.hpp"
 
-#include <fmt/format.h>
-
 #include <chrono>
 #include <optional>
 #include <stdexcept>
@@ -26,9 +24,7 @@ InProcessTraining::InProcessTraining(learner::SnnLearner& learner, const WorldCo
   for (std::uint32_t i = 0; i < n; ++i) {
     auto w = std::make_unique<Worker>();
     w->name = worker_namespace(i, n);
-    w->harness = std::make_unique<InProcessHarness>(world, configs.physics, configs.expert);
-    w->harness->add_camera(configs.camera);
-    w->harness->add_snn(configs.inference);
+    w->harness = make_worker_loop(world, configs);
     workers_.push_back(std::move(w));
   }
 }
@@ -90,12 +86,7 @@ void InProcessTraining::start(std::size_t worker, const learner::Assignment& a) 
       if (r.outcome == snn_inference::OfferOutcome::Rejected) throw std::runtime_error(r.message);
     }
     const auto t0 = std::chrono::steady_clock::now();
-    EpisodeRecord rec;
-    try {
-      rec = w.harness->run(request);
-    } catch (const std::invalid_argument& e) {  // what physics would answer with REJECTED
-      throw std::runtime_error(fmt::format("physics rejected episode {}: {}", request.episode_id, e.what()));
-    }
+    EpisodeRecord rec = fly_requested(*w.harness, request);
     rec.status.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     learner::Attempt& flying = *w.attempt;
     for (const FeatureVector& f : rec.features) flying.recorder.add_features(f);

@@ -3,12 +3,12 @@
 #include "spikeservo/common/config.hpp"
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/snn/safetensors.hpp"
+#include "spikeservo/testing/temp_dir.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <stdexcept>
@@ -19,19 +19,6 @@ namespace spikeservo::harness {
 namespace {
 
 using ::testing::HasSubstr;
-
-struct ScratchDir {
-  ScratchDir() {
-    std::string tmpl = "/tmp/spikeservo-training-XXXXXX";
-    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path = tmpl;
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  std::filesystem::path path;
-};
 
 struct Trained {
   bool done = false;
@@ -91,8 +78,8 @@ class InProcessTrainingTest : public ::testing::Test {
 
 // Two worker threads finish in whatever order the scheduler gives them; the results must not care.
 TEST_F(InProcessTrainingTest, TwoWorkerThreadsTrainTheSameWeightsEveryTimeAndBothFly) {
-  ScratchDir a, b;
-  const Trained first = train(a.path / "t", 2), second = train(b.path / "t", 2);
+  const testing::TempDir a("spikeservo-training"), b("spikeservo-training");
+  const Trained first = train(a / "t", 2), second = train(b / "t", 2);
   ASSERT_TRUE(first.done);
   ASSERT_EQ(first.log.size(), 8U);
   expect_same(first, second);
@@ -109,13 +96,13 @@ TEST_F(InProcessTrainingTest, TwoWorkerThreadsTrainTheSameWeightsEveryTimeAndBot
 }
 
 TEST_F(InProcessTrainingTest, ARunStoppedMidwayAndResumedEqualsAnUninterruptedOne) {
-  ScratchDir a, b;
-  const Trained whole = train(a.path / "t", 2);
-  const Trained part = train(b.path / "t", 2, false, 3);
+  const testing::TempDir a("spikeservo-training"), b("spikeservo-training");
+  const Trained whole = train(a / "t", 2);
+  const Trained part = train(b / "t", 2, false, 3);
   EXPECT_FALSE(part.done);
   EXPECT_GE(part.log.size(), 3U);
   EXPECT_LT(part.log.size(), 8U);
-  const Trained resumed = train(b.path / "t", 2, true);
+  const Trained resumed = train(b / "t", 2, true);
   ASSERT_TRUE(resumed.done);
   expect_same(resumed, whole);
 }

@@ -131,13 +131,10 @@ class LearnerNode {
     reporter_.set_state(dds::NodeState::Stopping);
     reporter_.publish_now();
     if (!learner_.done()) {
-      spdlog::info("stopped at episode {} of {}; the last checkpoint is in {} (continue with --resume)",
-                   learner_.episodes_handled(), cfg.episodes, learner_.checkpoint_dir().string());
+      spdlog::info("{}", training_stopped_line(learner_));
       return 0;
     }
-    spdlog::info("trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}", learner_.trainer().episodes(),
-                 learner_.dropped_attempts(), progress_->progress().elapsed_s,
-                 (learner_.checkpoint_dir() / "latest.safetensors").string());
+    spdlog::info("{}", training_end_line(learner_, progress_->progress().elapsed_s));
     return 0;
   }
 
@@ -351,9 +348,7 @@ int run_learner_node(const ServiceOptions& base, const LearnerRunOptions& run) {
   } else {
     learner.start_fresh();
   }
-  spdlog::info("training {} episodes (curriculum {} -> {} steps, DAgger beta {} per {}), seed {}, {} worker{}, run dir {}",
-               cfg.episodes, cfg.curriculum.start_steps, cfg.curriculum.end_steps, cfg.dagger.beta,
-               to_string(cfg.dagger.mode), cfg.seed, cfg.workers, cfg.workers == 1 ? "" : "s", learner.run_dir().string());
+  spdlog::info("{}", training_start_line(cfg, learner));
   LearnerNode node(rt, learner);
   return node.run();
 }

@@ -8,6 +8,24 @@ namespace spikeservo::learner {
 
 using Clock = std::chrono::steady_clock;
 
+std::string training_start_line(const LearnerConfig& cfg, const SnnLearner& learner) {
+  return fmt::format("training {} episodes (curriculum {} -> {} steps, DAgger beta {} per {}), seed {}, {} worker{}, run "
+                     "dir {}",
+                     cfg.episodes, cfg.curriculum.start_steps, cfg.curriculum.end_steps, cfg.dagger.beta,
+                     to_string(cfg.dagger.mode), cfg.seed, cfg.workers, cfg.workers == 1 ? "" : "s",
+                     learner.run_dir().string());
+}
+
+std::string training_end_line(const SnnLearner& learner, double elapsed_s) {
+  return fmt::format("trained {} episodes ({} attempts dropped) in {:.1f} s; weights: {}", learner.trainer().episodes(),
+                     learner.dropped_attempts(), elapsed_s, (learner.checkpoint_dir() / "latest.safetensors").string());
+}
+
+std::string training_stopped_line(const SnnLearner& learner) {
+  return fmt::format("stopped at episode {} of {}; the last checkpoint is in {} (continue with --resume)",
+                     learner.episodes_handled(), learner.config().episodes, learner.checkpoint_dir().string());
+}
+
 TrainingProgress::TrainingProgress(const LearnerConfig& config, std::uint32_t first, std::FILE* out, bool tty)
     : t0_(Clock::now()), out_(out), tty_(tty) {
   double steps_left = 0;

@@ -20,6 +20,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <vector>
@@ -72,6 +73,15 @@ class InProcessHarness {
   std::map<CommandSource, CommandScript> providers_;
   FrameHook frame_hook_;
 };
+
+struct ClosedLoopConfigs;
+
+// A worker set's whole closed loop: physics, expert, camera and snn_inference's core (no weights
+// yet) from `configs`, which with `world` must outlive it.
+std::unique_ptr<InProcessHarness> make_worker_loop(const WorldConfig& world, const ClosedLoopConfigs& configs);
+// `loop.run(request)` as a worker's physics answers a request: one it would refuse is a
+// std::runtime_error ("physics rejected episode N: why"), as a REJECTED status is for its requester.
+EpisodeRecord fly_requested(InProcessHarness& loop, const EpisodeRequest& request);
 
 // ||final position - target|| [m].
 double final_error_m(const EpisodeStatus& status, const Eigen::Vector3d& target_W);

@@ -14,6 +14,12 @@
 
 namespace spikeservo::learner {
 
+// The lines every driver prints at the start and at the end of a run (tools parse the last:
+// tests/bench/workers_scaling.sh reads "attempts dropped) in <s> s").
+std::string training_start_line(const LearnerConfig& config, const SnnLearner& learner);
+std::string training_end_line(const SnnLearner& learner, double elapsed_s);
+std::string training_stopped_line(const SnnLearner& learner);
+
 class TrainingProgress {
  public:
   // From episode `first` (a resumed run's) to the end of the run; the clock starts now.
