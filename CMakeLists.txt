@@ -16,6 +16,10 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(SPIKESERVO_WERROR "Treat compiler warnings as errors" OFF)
 option(SPIKESERVO_BUILD_TESTS "Build unit and multi-process tests" ON)
 option(SPIKESERVO_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
+option(SPIKESERVO_BUILD_PYTHON "Build the Python module (build/python/spikeservo)" ON)
+# Debian's interpreter: the one python3-numpy, python3-pytest and python3-torch are installed for
+# (a python3 earlier on PATH, e.g. pyenv's, has none of them).
+set(SPIKESERVO_PYTHON /usr/bin/python3 CACHE FILEPATH "Python the module is built and tested for")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(SpikeservoTargets)
@@ -35,6 +39,14 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs aruco)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
+# The Python environments step their closed loops on a oneTBB arena (OpenCV links oneTBB too).
+find_package(TBB REQUIRED)
+if(SPIKESERVO_BUILD_PYTHON)
+  set(Python_EXECUTABLE ${SPIKESERVO_PYTHON})
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 REQUIRED CONFIG)
+endif()
 
 if(SPIKESERVO_BUILD_TESTS)
   enable_testing()

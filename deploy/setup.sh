@@ -26,6 +26,9 @@ packages=(
   procps psmisc iproute2 python3
   # the evaluation report's figures
   python3-matplotlib python3-numpy
+  # the Python module (build/python/spikeservo): pybind11 for Debian's python3, oneTBB for its
+  # vector environments' threads; pytest runs its tests; PyTorch and PyYAML for examples/python
+  pybind11-dev python3-pybind11 python3-dev libtbb-dev python3-pytest python3-torch python3-yaml
 )
 
 missing=()

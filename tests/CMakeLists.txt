@@ -81,3 +81,13 @@ spikeservo_unit_test(workers_test
   TIMEOUT 400)
 add_dependencies(workers_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera
                  spikeservo_snn_inference spikeservo_snn_learner)
+
+if(SPIKESERVO_BUILD_PYTHON)
+  spikeservo_unit_test(python_env_test
+    SOURCES python_env_test.cpp
+    DEPS spikeservo_test_support spikeservo_common nlohmann_json::nlohmann_json
+    LABELS multiprocess
+    TIMEOUT 180)
+  target_compile_definitions(python_env_test PRIVATE SPIKESERVO_PYTHON="${SPIKESERVO_PYTHON}")
+  add_dependencies(python_env_test spikeservo spikeservo_physics spikeservo_expert spikeservo_python)
+endif()

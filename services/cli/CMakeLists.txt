@@ -1,7 +1,8 @@
 # spikeservo: the operator CLI.
 spikeservo_library(spikeservo_cli_core
   SOURCES src/cli_core.cpp
-  PUBLIC_DEPS spikeservo_common nlohmann_json::nlohmann_json)
+  PUBLIC_DEPS spikeservo_common nlohmann_json::nlohmann_json
+  PRIVATE_DEPS spikeservo_snn_core)
 
 spikeservo_unit_test(cli_core_test SOURCES test/cli_core_test.cpp DEPS spikeservo_cli_core)
 

@@ -1,6 +1,7 @@
 #include "spikeservo/cli/cli_core.hpp"
 
 #include "spikeservo/common/worker_namespace.hpp"
+#include "spikeservo/snn/csv_table.hpp"
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -99,6 +100,44 @@ nlohmann::ordered_json episode_summary(const EpisodeSummaryInput& in) {
   j["steps_per_s"] = s.wall_time_s > 0.0 ? s.steps_completed / s.wall_time_s : 0.0;
   j["transport"] = in.transport;
   return j;
+}
+
+nlohmann::ordered_json state_record_json(const VehicleState& s) {
+  const auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::ordered_json::array({v.x(), v.y(), v.z()}); };
+  const auto& b = s.body;
+  nlohmann::ordered_json j;
+  j["episode_id"] = s.episode_id;
+  j["step"] = s.step;
+  j["sim_time_s"] = s.sim_time_s;
+  j["p_W"] = v3(b.p_W);
+  j["v_W"] = v3(b.v_W);
+  j["q_WB"] = {b.q_WB.w(), b.q_WB.x(), b.q_WB.y(), b.q_WB.z()};
+  j["omega_B"] = v3(b.omega_B);
+  j["applied_v_W"] = v3(s.applied_v_W);
+  j["active_source"] = std::string(to_string(s.active_source));
+  j["terminal"] = s.terminal;
+  j["crashed"] = s.crashed;
+  j["out_of_bounds"] = s.out_of_bounds;
+  j["watchdog"] = s.watchdog_active;
+  return j;
+}
+
+std::vector<Eigen::Vector3d> read_action_script(const std::filesystem::path& file, std::uint32_t steps) {
+  static constexpr std::array<std::string_view, 3> kHeader{"vx", "vy", "vz"};
+  Eigen::MatrixXd m;
+  try {
+    m = snn::read_csv(file, kHeader);
+  } catch (const snn::CsvError& e) {
+    throw std::invalid_argument(e.what());  // names the file and line
+  }
+  if (m.cols() < steps) {
+    throw std::invalid_argument(fmt::format("{}: {} action rows for {} steps (one row per step, row k answers State(k))",
+                                         file.string(), m.cols(), steps));
+  }
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(steps);
+  for (std::uint32_t k = 0; k < steps; ++k) out.emplace_back(m(0, k), m(1, k), m(2, k));
+  return out;
 }
 
 }  // namespace spikeservo::cli

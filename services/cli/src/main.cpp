@@ -38,10 +38,15 @@
 #include <spikeservo/msg/NodeStatusPubSubTypes.h>
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <spikeservo/msg/StatePubSubTypes.h>
+#include <spikeservo/msg/CommandPubSubTypes.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
+#include <memory>
+#include <optional>
 #include <cstdio>
 #include <fmt/format.h>
 #include <iostream>
@@ -85,10 +90,40 @@ struct EpisodeArgs {
   bool in_process = false;
   std::filesystem::path physics_config;
   std::filesystem::path expert_config;
+  std::filesystem::path actions_file;  // --actions: this CLI is the EXTERNAL source, row k answering State(k)
+  std::filesystem::path record_file;   // --record: every State as a JSON line
+};
+
+// What --actions and --record make of an episode, over DDS and in process alike.
+struct EpisodeScript {
+  std::vector<Eigen::Vector3d> actions;  // empty: no --actions
+  std::unique_ptr<std::ofstream> record;
+
+  static EpisodeScript open(const EpisodeArgs& a, std::uint32_t steps) {
+    EpisodeScript s;
+    if (!a.actions_file.empty()) s.actions = read_action_script(a.actions_file, steps);
+    if (!a.record_file.empty()) {
+      s.record = std::make_unique<std::ofstream>(a.record_file);
+      if (!*s.record) throw std::runtime_error(fmt::format("{}: cannot write the record", a.record_file.string()));
+    }
+    return s;
+  }
+  [[nodiscard]] std::optional<VelocityCommand> answer(const VehicleState& st) const {
+    if (actions.empty() || st.terminal || st.step >= actions.size()) return std::nullopt;
+    return VelocityCommand{st.episode_id, st.step, CommandSource::External, actions[st.step], 0.0};
+  }
+  void add(const VehicleState& st) {
+    if (record) *record << state_record_json(st).dump() << '\n';
+  }
+  void close(const std::filesystem::path& file) {
+    if (!record) return;
+    record->close();
+    if (!*record) throw std::runtime_error(fmt::format("{}: writing the record failed", file.string()));
+  }
 };
 
 EpisodeRequest make_request(const EpisodeArgs& a, const WorldConfig& world) {
-  const auto source = parse_command_source(a.source);
+  const auto source = parse_command_source(a.actions_file.empty() ? a.source : "external");
   if (!source) throw std::invalid_argument("--source must be expert, snn, external or none");
   EpisodeRequest r = seeded_request(0, a.seed, a.steps, world.task, *source);
   if (!a.pose.empty()) {
@@ -102,22 +137,41 @@ EpisodeRequest make_request(const EpisodeArgs& a, const WorldConfig& world) {
 int episode_in_process(const EpisodeArgs& a, const EpisodeRequest& r, const WorldConfig& world) {
   const auto physics = config::load_file<physics::PhysicsConfig>(a.physics_config);
   const auto expert = config::load_file<expert::ExpertConfig>(a.expert_config);
+  EpisodeScript script = EpisodeScript::open(a, r.num_steps);
   harness::InProcessHarness h(world, physics, expert);
+  if (!script.actions.empty()) {
+    h.set_script(CommandSource::External, [&](const VehicleState& st) {
+      std::vector<VelocityCommand> out;
+      if (auto c = script.answer(st)) out.push_back(*c);
+      return out;
+    });
+  }
   const auto t0 = Clock::now();
-  auto rec = h.run(r, {}, /*record=*/false);
+  auto rec = h.run(r, {}, /*record=*/script.record != nullptr);
   rec.status.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  for (const VehicleState& st : rec.states) script.add(st);
+  script.close(a.record_file);
   std::cout << episode_summary({r, rec.status, world.task.target_W, "in-process"}).dump() << std::endl;
   return rec.status.outcome == EpisodeOutcome::Completed ? kExitCompleted : kExitNotCompleted;
 }
 
 int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldConfig& world, const CliConfig& cfg,
                      dds::NodeRuntime& rt) {
+  EpisodeScript script = EpisodeScript::open(a, r.num_steps);
   dds::Participant p(rt.participant);
   dds::Writer<wire::EpisodeRequestPubSubType> request_writer(p, dds::topics::kEpisodeRequest, rt.ns);
   dds::Reader<wire::EpisodeStatusPubSubType> status_reader(p, dds::topics::kEpisodeStatus, rt.ns, dds::qos::kEvents);
+  // With --actions this CLI is a lockstep source (as the expert: every State answered); with
+  // --record it reads every State.
+  std::optional<dds::Reader<wire::StatePubSubType>> state_reader;
+  std::optional<dds::Writer<wire::CommandPubSubType>> command_writer;
+  if (script.record || !script.actions.empty()) state_reader.emplace(p, dds::topics::kState, rt.ns, dds::qos::kLockstep);
+  if (!script.actions.empty()) command_writer.emplace(p, dds::topics::kCommand, rt.ns);
   const int domain = rt.participant.domain_id;
   if (!request_writer.wait_for_matched(1, ms(cfg.connect_timeout_s)) ||
-      !status_reader.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
+      !status_reader.wait_for_matched(1, ms(cfg.connect_timeout_s)) ||
+      (state_reader && !state_reader->wait_for_matched(1, ms(cfg.connect_timeout_s))) ||
+      (command_writer && !command_writer->wait_for_matched(1, ms(cfg.connect_timeout_s)))) {
     return no_answer(fmt::format("no physics service answered on DDS domain {} within {:.1f} s "
                                  "(start the services with deploy/up.sh, or check SPIKESERVO_DOMAIN)",
                                  domain, cfg.connect_timeout_s));
@@ -128,12 +182,25 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
   }
   dds::WaitSet ws;
   ws.attach(status_reader.data_condition()).attach(rt.shutdown->guard());
+  if (state_reader) ws.attach(state_reader->data_condition());
   const auto t0 = Clock::now();
   bool started = false;
+  bool terminal_seen = !state_reader;  // the record ends with the terminal State
+  std::optional<EpisodeStatus> finished;
+  Clock::time_point finished_at;
   wire::EpisodeStatus m;
+  wire::State state_msg;
   for (;;) {
     ws.wait(250ms);
-    while (status_reader.take(m)) {
+    while (state_reader && state_reader->take(state_msg)) {
+      if (state_msg.episode_id() != r.episode_id) continue;
+      const auto st = msgs::from_msg(state_msg);
+      if (!st) continue;
+      script.add(*st);
+      terminal_seen = terminal_seen || st->terminal;
+      if (auto c = script.answer(*st)) command_writer->write(msgs::to_msg(*c));
+    }
+    while (!finished && status_reader.take(m)) {
       if (m.episode_id() != r.episode_id) continue;
       const auto s = msgs::from_msg(m);
       if (!s) continue;
@@ -142,8 +209,18 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
         spdlog::debug("episode {} started", r.episode_id);
         continue;
       }
-      std::cout << episode_summary({r, *s, world.task.target_W, "dds"}).dump() << std::endl;
-      return s->outcome == EpisodeOutcome::Completed ? kExitCompleted : kExitNotCompleted;
+      finished = *s;  // printed once the terminal State is recorded too
+      finished_at = Clock::now();
+    }
+    if (finished && !terminal_seen && Clock::now() - finished_at > 5s) {
+      std::fprintf(stderr, "spikeservo: the terminal State of episode %u did not arrive; the record ends before it\n",
+                   r.episode_id);
+      terminal_seen = true;
+    }
+    if (finished && terminal_seen) {
+      script.close(a.record_file);
+      std::cout << episode_summary({r, *finished, world.task.target_W, "dds"}).dump() << std::endl;
+      return finished->outcome == EpisodeOutcome::Completed ? kExitCompleted : kExitNotCompleted;
     }
     const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
     if (rt.shutdown->requested()) {
@@ -393,18 +470,6 @@ struct TrainArgs {
   std::vector<std::string> service_overrides;  // --service-set SERVICE:KEY=VALUE
 };
 
-// "camera:noise.pixel_std=0.5" -> {"camera": ["noise.pixel_std=0.5"]}.
-std::map<std::string, std::vector<std::string>> service_overrides(const std::vector<std::string>& list) {
-  std::map<std::string, std::vector<std::string>> out;
-  for (const std::string& o : list) {
-    const auto colon = o.find(':');
-    if (colon == std::string::npos || colon == 0) {
-      throw std::invalid_argument(fmt::format("--service-set takes SERVICE:KEY=VALUE (e.g. camera:fps=50), not '{}'", o));
-    }
-    out[o.substr(0, colon)].push_back(o.substr(colon + 1));
-  }
-  return out;
-}
 
 // The learner's core and N whole closed loops in this process (in_process_training.hpp). Configs
 // come from where the services take theirs (the config directory), so the run equals a
@@ -417,7 +482,7 @@ int train_in_process(const TrainArgs& a, const WorldConfig& world, bool print_co
   std::vector<std::string> overrides = a.learner_overrides;
   a.run.append_overrides(overrides);
   const auto cfg = config::load_file<learner::LearnerConfig>(config_dir() / "snn_learner.yaml", overrides);
-  const auto configs = harness::ClosedLoopConfigs::load(config_dir(), service_overrides(a.service_overrides));
+  const auto configs = harness::ClosedLoopConfigs::load(config_dir(), harness::parse_service_sets(a.service_overrides));
   if (print_config) {  // the learner's, as snn_learner --print-config prints it
     std::fputs((config::to_yaml_string(cfg) + "\n").c_str(), stdout);
     return 0;
@@ -501,6 +566,10 @@ int run(int argc, char** argv) {
   episode_cmd->add_flag("--in-process", ep.in_process, "run physics and expert in this process, without DDS");
   episode_cmd->add_option("--physics-config", ep.physics_config, "physics config for --in-process")->capture_default_str();
   episode_cmd->add_option("--expert-config", ep.expert_config, "expert config for --in-process")->capture_default_str();
+  episode_cmd->add_option("--actions", ep.actions_file,
+                          "fly as the EXTERNAL source: a CSV with header vx,vy,vz, row k answering State(k) [m/s]")
+      ->excludes("--source");
+  episode_cmd->add_option("--record", ep.record_file, "write every State of the episode as a JSON line to this file");
 
   SelectArgs sel;
   auto* select_cmd = app.add_subcommand("select", "switch the command source physics obeys");
@@ -599,7 +668,7 @@ int run(int argc, char** argv) {
   if (topics_cmd->parsed()) return print_topics(topics_json, resolve_namespace(options.ns));
   if (eval_cmd->parsed()) {
     if (ev.in_process) {
-      auto overrides = service_overrides(eval_service_set);
+      auto overrides = harness::parse_service_sets(eval_service_set);
       auto configs = harness::ClosedLoopConfigs::load(config_dir(), overrides);
       // The model the weights must fit is the one --inference-config/--inference-set name.
       auto& inference_overrides = overrides["snn_inference"];

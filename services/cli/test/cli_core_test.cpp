@@ -2,6 +2,11 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 namespace spikeservo::cli {
 namespace {
@@ -66,6 +71,80 @@ TEST(EpisodeSummaryTest, HasTheFieldsTheIssueNamesFirst) {
   EXPECT_NEAR(j["final_error_m"].get<double>(), 0.05, 1e-12);
   EXPECT_NEAR(j["steps_per_s"].get<double>(), 2000.0, 1e-9);
   EXPECT_EQ(j.dump().find('\n'), std::string::npos) << "one line";
+}
+
+// Every field of the record, and each number exactly (it parses back to the same double).
+TEST(StateRecordTest, EveryFieldIsWrittenAndParsesBackToTheSameValue) {
+  VehicleState s;
+  s.episode_id = 7;
+  s.step = 12;
+  s.sim_time_s = 0.48000000000000004;
+  s.body.p_W = {-1.404434795905527, 0.1 / 3.0, 1e-17};
+  s.body.v_W = {0.25, -2.0 / 7.0, 3.0};
+  s.body.q_WB = Eigen::Quaterniond(0.9, 0.1, -0.2, 0.3).normalized();
+  s.body.omega_B = {1.0 / 9.0, 0.0, -5.5};
+  s.applied_v_W = {0.35, -0.35, 0.1};
+  s.active_source = CommandSource::External;
+  s.terminal = true;
+  s.crashed = true;
+  s.out_of_bounds = false;
+  s.watchdog_active = true;
+  const auto j = nlohmann::json::parse(state_record_json(s).dump());
+  EXPECT_EQ(j["episode_id"], 7);
+  EXPECT_EQ(j["step"], 12);
+  EXPECT_EQ(j["sim_time_s"].get<double>(), s.sim_time_s);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(j["p_W"][i].get<double>(), s.body.p_W[i]);
+    EXPECT_EQ(j["v_W"][i].get<double>(), s.body.v_W[i]);
+    EXPECT_EQ(j["omega_B"][i].get<double>(), s.body.omega_B[i]);
+    EXPECT_EQ(j["applied_v_W"][i].get<double>(), s.applied_v_W[i]);
+  }
+  EXPECT_EQ(j["q_WB"][0].get<double>(), s.body.q_WB.w());
+  EXPECT_EQ(j["q_WB"][1].get<double>(), s.body.q_WB.x());
+  EXPECT_EQ(j["q_WB"][2].get<double>(), s.body.q_WB.y());
+  EXPECT_EQ(j["q_WB"][3].get<double>(), s.body.q_WB.z());
+  EXPECT_EQ(j["active_source"], "external");
+  EXPECT_EQ(j["terminal"], true);
+  EXPECT_EQ(j["crashed"], true);
+  EXPECT_EQ(j["out_of_bounds"], false);
+  EXPECT_EQ(j["watchdog"], true);
+  EXPECT_EQ(j.size(), 13U);
+}
+
+class ActionScriptTest : public ::testing::Test {
+ protected:
+  std::filesystem::path write(const std::string& text) {
+    const auto p = std::filesystem::temp_directory_path() / ("spikeservo-actions-" + std::to_string(::getpid()) + "-" +
+                                                              std::to_string(files_.size()) + ".csv");
+    std::ofstream(p) << text;
+    files_.push_back(p);
+    return p;
+  }
+  void TearDown() override {
+    for (const auto& f : files_) std::filesystem::remove(f);
+  }
+  std::vector<std::filesystem::path> files_;
+};
+
+TEST_F(ActionScriptTest, RowKAnswersStateKAndExtraRowsAreUnused) {
+  const auto a = read_action_script(write("vx,vy,vz\n0.1,0.2,-0.1\n0.30000000000000004,0,0\n9,9,9\n"), 2);
+  ASSERT_EQ(a.size(), 2U);
+  EXPECT_EQ(a[0], Eigen::Vector3d(0.1, 0.2, -0.1));
+  EXPECT_EQ(a[1].x(), 0.30000000000000004);
+}
+
+TEST_F(ActionScriptTest, ABadFileIsRefusedNamingTheFileAndWhy) {
+  const auto short_file = write("vx,vy,vz\n0,0,0\n");
+  EXPECT_THAT([&] { (void)read_action_script(short_file, 3); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("1 action rows for 3 steps")));
+  const auto bad_header = write("x,y,z\n0,0,0\n");
+  EXPECT_THAT([&] { (void)read_action_script(bad_header, 1); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("expected 'vx,vy,vz'")));
+  const auto nan = write("vx,vy,vz\n0,nan,0\n");
+  EXPECT_THAT([&] { (void)read_action_script(nan, 1); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr(":2")));
+  EXPECT_THAT([] { (void)read_action_script("/nonexistent/a.csv", 1); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("/nonexistent/a.csv")));
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include <stdexcept>
+
 namespace spikeservo::harness {
 
 ClosedLoopConfigs ClosedLoopConfigs::load(const std::filesystem::path& dir,
@@ -26,6 +28,18 @@ ClosedLoopConfigs ClosedLoopConfigs::load(const std::filesystem::path& dir,
   c.camera = config::load_file<camera::CameraConfig>(dir / "camera.yaml", of("camera"));
   c.inference = config::load_file<snn_inference::SnnInferenceConfig>(dir / "snn_inference.yaml", of("snn_inference"));
   return c;
+}
+
+std::map<std::string, std::vector<std::string>> parse_service_sets(const std::vector<std::string>& items) {
+  std::map<std::string, std::vector<std::string>> out;
+  for (const std::string& o : items) {
+    const auto colon = o.find(':');
+    if (colon == std::string::npos || colon == 0) {
+      throw std::invalid_argument(fmt::format("a service override takes SERVICE:KEY=VALUE (e.g. camera:fps=50), not '{}'", o));
+    }
+    out[o.substr(0, colon)].push_back(o.substr(colon + 1));
+  }
+  return out;
 }
 
 }  // namespace spikeservo::harness

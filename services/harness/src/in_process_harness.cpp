@@ -1,7 +1,6 @@
 #include "spikeservo/harness/in_process_harness.hpp"
 
 #include "spikeservo/harness/closed_loop_configs.hpp"
-#include "spikeservo/physics/lockstep_episode.hpp"
 
 #include <fmt/format.h>
 
@@ -9,8 +8,6 @@
 #include <vector>
 
 namespace spikeservo::harness {
-
-namespace {
 
 // The stepper's port in process: publishing State(k) computes every source's answer at once, in
 // the order the services would (expert, camera -> SNN, other providers); there is nothing to wait
@@ -26,29 +23,37 @@ class InProcessPort final : public physics::LockstepPort {
   }
 
   bool at_boundary(physics::PhysicsSim&) override { return true; }
+  [[nodiscard]] bool recording() const { return record_; }
 
   void publish(const VehicleState& state) override {
     answers_.clear();
     next_ = 0;
-    answers_.push_back(expert_.command(state));
+    open_.state = state;
+    open_.expert = expert_.command(state);
+    answers_.push_back(open_.expert);
     if (record_) {
       rec_.states.push_back(state);
-      rec_.expert.push_back(answers_.back());
+      rec_.expert.push_back(open_.expert);
     }
     if (camera_ != nullptr) {
       const FeatureVector& f = camera_->process(state);
+      open_.features = f;
       if (frame_hook_) frame_hook_(f, *camera_);
       if (record_) rec_.features.push_back(f);
       if (snn_ != nullptr) {
-        auto a = snn_->step(f);
-        if (a) answers_.push_back(a->command);
-        if (record_) rec_.snn.push_back(std::move(a));
+        open_.snn = snn_->step(f);
+        if (open_.snn) answers_.push_back(open_.snn->command);
+        if (record_) rec_.snn.push_back(open_.snn);
       }
     }
     for (const auto& [source, provider] : providers_) {
       for (const VelocityCommand& c : provider(state)) answers_.push_back(c);
     }
   }
+
+  // A late answer to the open step, after its State was seen.
+  void answer(const VelocityCommand& c) { answers_.push_back(c); }
+  [[nodiscard]] const OpenStep& open() const { return open_; }
 
   std::optional<VelocityCommand> take_command() override {
     if (next_ >= answers_.size()) return std::nullopt;
@@ -68,9 +73,8 @@ class InProcessPort final : public physics::LockstepPort {
   bool record_;
   std::vector<VelocityCommand> answers_;
   std::size_t next_ = 0;
+  OpenStep open_;
 };
-
-}  // namespace
 
 InProcessHarness::InProcessHarness(const WorldConfig& world, const physics::PhysicsConfig& physics,
                                    const expert::ExpertConfig& expert)
@@ -100,24 +104,74 @@ void InProcessHarness::set_script(CommandSource source, CommandScript script) {
   providers_[source] = std::move(script);
 }
 
+InProcessHarness::~InProcessHarness() = default;
+
 EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<const SourceSelect> selections,
                                     bool record) {
+  start(request, selections, record);
+  try {
+    while (step_open_) advance();
+  } catch (...) {
+    drop("the episode failed");
+    throw;
+  }
+  return finish();
+}
+
+void InProcessHarness::drop(const std::string& reason) {
+  sim_.abort(reason);  // nothing if it already ended
+  step_open_ = false;
+  port_.reset();
+  lockstep_.reset();
+}
+
+void InProcessHarness::start(const EpisodeRequest& request, std::span<const SourceSelect> selections, bool record) {
   if (const auto why = sim_.check_request(request)) throw std::invalid_argument("invalid episode request: " + *why);
-  EpisodeRecord rec;
+  if (port_) drop("a new episode started");
+  rec_ = {};
   if (record) {
-    rec.states.reserve(request.num_steps + 1);
-    rec.expert.reserve(request.num_steps);
-    if (camera_) rec.features.reserve(request.num_steps);
-    if (snn_) rec.snn.reserve(request.num_steps);
+    rec_.states.reserve(request.num_steps + 1);
+    rec_.expert.reserve(request.num_steps);
+    if (camera_) rec_.features.reserve(request.num_steps);
+    if (snn_) rec_.snn.reserve(request.num_steps);
   }
   sim_.start(request);
   for (const auto& s : selections) sim_.submit_source_select(s);
-  InProcessPort port(expert_, camera_ ? &*camera_ : nullptr, snn_ ? &*snn_ : nullptr, providers_, frame_hook_, rec,
-                     record);
-  physics::LockstepEpisode(sim_, /*await_features=*/false, 0.0).run(port);
-  if (record) rec.states.push_back(sim_.state());
-  rec.status = sim_.finish_status();
-  return rec;
+  port_ = std::make_unique<InProcessPort>(expert_, camera_ ? &*camera_ : nullptr, snn_ ? &*snn_ : nullptr, providers_,
+                                          frame_hook_, rec_, record);
+  lockstep_ = std::make_unique<physics::LockstepEpisode>(sim_, /*await_features=*/false, 0.0);
+  lockstep_->begin();
+  step_open_ = lockstep_->open_step(*port_);
+}
+
+const OpenStep& InProcessHarness::open_step() const {
+  if (!port_) throw std::logic_error("InProcessHarness::open_step: no episode started");
+  return port_->open();
+}
+
+void InProcessHarness::answer(const VelocityCommand& command) {
+  if (!step_open_) throw std::logic_error("InProcessHarness::answer: no step is open");
+  port_->answer(command);
+}
+
+void InProcessHarness::advance() {
+  if (!step_open_) throw std::logic_error("InProcessHarness::advance: no step is open");
+  step_open_ = lockstep_->close_step(*port_) && lockstep_->open_step(*port_);
+}
+
+void InProcessHarness::abort(const std::string& reason) {
+  if (!step_open_) throw std::logic_error("InProcessHarness::abort: no step is open");
+  sim_.abort(reason);
+  step_open_ = false;
+}
+
+EpisodeRecord InProcessHarness::finish() {
+  if (step_open_ || !port_) throw std::logic_error("InProcessHarness::finish: the episode has not ended");
+  if (port_->recording()) rec_.states.push_back(sim_.state());
+  rec_.status = sim_.finish_status();
+  port_.reset();
+  lockstep_.reset();
+  return std::move(rec_);
 }
 
 std::unique_ptr<InProcessHarness> make_worker_loop(const WorldConfig& world, const ClosedLoopConfigs& configs) {

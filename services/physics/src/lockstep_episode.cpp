@@ -35,54 +35,66 @@ void LockstepEpisode::log_rejection(const VelocityCommand& c, const std::string&
   }
 }
 
-LockstepCounters LockstepEpisode::run(LockstepPort& port) {
+void LockstepEpisode::begin() {
   counters_ = {};
   rejected_logged_ = 0;
   missed_logged_ = 0;
-  double since_command_s = 0.0;
-  while (sim_.running()) {
-    if (!port.at_boundary(sim_)) break;
-    port.publish(sim_.begin_step());
-    const std::uint32_t episode = sim_.request().episode_id, step = sim_.step();
-    VelocityCommand cmd;
-    Answer answer = Answer::None;
-    bool features = !await_features_;
-    for (;;) {
-      if (answer == Answer::None) {
-        answer = take_answer(port, cmd);
-      } else {
-        // The other sources' answers to this step: unread, they would keep waking the wait.
-        while (port.take_command()) ++counters_.ignored_commands;
-      }
-      features = features || port.features_arrived(episode, step);
-      if ((answer != Answer::None && features) || port.stop_requested()) break;
-      if (!port.wait_for_samples()) break;
-    }
-    if (!features && ++counters_.late_features <= 10) {
-      spdlog::warn("no Features for step {} within {:.3f} s; stepping without the camera{}", step, deadline_s_,
-                   counters_.late_features == 10 ? " (not logged again this episode)" : "");
-    }
-    if (port.stop_requested() && answer == Answer::None) {
-      sim_.abort("shutdown requested");
-      break;
-    }
-    port.before_integrate();
-    if (answer == Answer::Accepted) {
-      since_command_s = 0.0;
-      sim_.apply(cmd);
-    } else {
-      since_command_s += sim_.config().control_period_s;
-      if (answer == Answer::None && (++missed_logged_ <= 10 || missed_logged_ % 1000 == 0)) {
-        spdlog::warn("no command from {} for step {} within {:.3f} s: watchdog (zero velocity){}",
-                     to_string(sim_.active_source()), step, deadline_s_,
-                     missed_logged_ == 10 ? " (further misses are logged every 1000th)" : "");
-      }
-      sim_.apply_watchdog(answer == Answer::Rejected ? WatchdogCause::CommandRejected : WatchdogCause::DeadlineMissed,
-                          since_command_s);
-    }
-    port.after_integrate();
+  since_command_s_ = 0.0;
+}
+
+LockstepCounters LockstepEpisode::run(LockstepPort& port) {
+  begin();
+  while (open_step(port) && close_step(port)) {
   }
   return counters_;
+}
+
+bool LockstepEpisode::open_step(LockstepPort& port) {
+  if (!sim_.running() || !port.at_boundary(sim_)) return false;
+  port.publish(sim_.begin_step());
+  return true;
+}
+
+bool LockstepEpisode::close_step(LockstepPort& port) {
+  const std::uint32_t episode = sim_.request().episode_id, step = sim_.step();
+  VelocityCommand cmd;
+  Answer answer = Answer::None;
+  bool features = !await_features_;
+  for (;;) {
+    if (answer == Answer::None) {
+      answer = take_answer(port, cmd);
+    } else {
+      // The other sources' answers to this step: unread, they would keep waking the wait.
+      while (port.take_command()) ++counters_.ignored_commands;
+    }
+    features = features || port.features_arrived(episode, step);
+    if ((answer != Answer::None && features) || port.stop_requested()) break;
+    if (!port.wait_for_samples()) break;
+  }
+  if (!features && ++counters_.late_features <= 10) {
+    spdlog::warn("no Features for step {} within {:.3f} s; stepping without the camera{}", step, deadline_s_,
+                 counters_.late_features == 10 ? " (not logged again this episode)" : "");
+  }
+  if (port.stop_requested() && answer == Answer::None) {
+    sim_.abort("shutdown requested");
+    return false;
+  }
+  port.before_integrate();
+  if (answer == Answer::Accepted) {
+    since_command_s_ = 0.0;
+    sim_.apply(cmd);
+  } else {
+    since_command_s_ += sim_.config().control_period_s;
+    if (answer == Answer::None && (++missed_logged_ <= 10 || missed_logged_ % 1000 == 0)) {
+      spdlog::warn("no command from {} for step {} within {:.3f} s: watchdog (zero velocity){}",
+                   to_string(sim_.active_source()), step, deadline_s_,
+                   missed_logged_ == 10 ? " (further misses are logged every 1000th)" : "");
+    }
+    sim_.apply_watchdog(answer == Answer::Rejected ? WatchdogCause::CommandRejected : WatchdogCause::DeadlineMissed,
+                        since_command_s_);
+  }
+  port.after_integrate();
+  return true;
 }
 
 }  // namespace spikeservo::physics

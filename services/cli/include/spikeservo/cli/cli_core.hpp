@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
+
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -53,5 +55,16 @@ struct EpisodeSummaryInput {
 // The JSON line `spikeservo episode` prints: episode, status, steps, final_error_m, final_pos_m,
 // missed_deadlines, rejected_commands, and context (seed, source, reason, timing).
 nlohmann::ordered_json episode_summary(const EpisodeSummaryInput& in);
+
+// One line of `spikeservo episode --record`: a State with every number at full precision (it
+// parses back to the same doubles), under the names the Python environments' info uses: episode_id,
+// step, sim_time_s, p_W, v_W, q_WB (w, x, y, z), omega_B, applied_v_W, active_source, terminal,
+// crashed, out_of_bounds, watchdog.
+nlohmann::ordered_json state_record_json(const VehicleState& s);
+
+// `spikeservo episode --actions FILE`: a CSV with the header vx,vy,vz and one row per step (row k
+// answers State(k)) [m/s, world frame]. Throws std::invalid_argument naming the file and line for a
+// bad file, or when it has fewer rows than `steps`.
+std::vector<Eigen::Vector3d> read_action_script(const std::filesystem::path& file, std::uint32_t steps);
 
 }  // namespace spikeservo::cli

@@ -29,4 +29,9 @@ struct ClosedLoopConfigs {
                                 const std::map<std::string, std::vector<std::string>>& overrides = {});
 };
 
+// "camera:noise.pixel_std=0.5" -> {"camera": ["noise.pixel_std=0.5"]}: the SERVICE:KEY=VALUE
+// items of `--service-set` (and of the Python module's `set=`). An item without "SERVICE:" is a
+// std::invalid_argument naming it.
+std::map<std::string, std::vector<std::string>> parse_service_sets(const std::vector<std::string>& items);
+
 }  // namespace spikeservo::harness

@@ -15,6 +15,7 @@
 #include "spikeservo/common/types.hpp"
 #include "spikeservo/common/world_config.hpp"
 #include "spikeservo/expert/pid_expert.hpp"
+#include "spikeservo/physics/lockstep_episode.hpp"
 #include "spikeservo/physics/physics_sim.hpp"
 #include "spikeservo/snn_inference/snn_inference.hpp"
 
@@ -34,6 +35,16 @@ using CommandProvider = std::function<VelocityCommand(const VehicleState&)>;
 using CommandScript = std::function<std::vector<VelocityCommand>(const VehicleState&)>;
 // Sees each camera frame with the Features made from it (the camera service's CameraImage).
 using FrameHook = std::function<void(const FeatureVector&, const camera::CameraPipeline&)>;
+
+// The step the sources were last shown (State(k) and what answered it as it was published).
+struct OpenStep {
+  VehicleState state;
+  VelocityCommand expert;                 // the expert's answer (the imitation label)
+  std::optional<FeatureVector> features;  // with the camera
+  std::optional<snn_inference::SnnAnswer> snn;  // with the SNN
+};
+
+class InProcessPort;
 
 struct EpisodeRecord {
   EpisodeStatus status;
@@ -60,8 +71,30 @@ class InProcessHarness {
   // at once, a scheduled one at its step. With record = false only the status is kept.
   EpisodeRecord run(const EpisodeRequest& request, std::span<const SourceSelect> selections = {}, bool record = true);
 
+  // The same episode one step at a time, for a driver that is a source itself and answers after
+  // it has seen State(k) (the Python environment), as a DDS source does. run() is
+  // `start(); while (step_open()) advance(); finish()`.
+  //   start():   physics starts the request, State(0) goes to every source (a bad request:
+  //              std::invalid_argument, nothing started). An episode still in flight is dropped.
+  //   answer():  a command for the open step, judged by physics with the providers' answers.
+  //   advance(): closes the open step (integrates it) and opens the next unless the episode ended.
+  //   finish():  the record and the final status, once no step is open.
+  void start(const EpisodeRequest& request, std::span<const SourceSelect> selections = {}, bool record = true);
+  [[nodiscard]] bool step_open() const { return step_open_; }
+  [[nodiscard]] const OpenStep& open_step() const;
+  void answer(const VelocityCommand& command);
+  void advance();
+  // Ends the open episode before its end (outcome Aborted, as a pre-empting request does).
+  void abort(const std::string& reason);
+  EpisodeRecord finish();
+
   [[nodiscard]] physics::PhysicsSim& sim() { return sim_; }
   [[nodiscard]] snn_inference::SnnInference* snn() { return snn_ ? &*snn_ : nullptr; }
+  [[nodiscard]] camera::CameraPipeline* camera() { return camera_ ? &*camera_ : nullptr; }
+
+  InProcessHarness(const InProcessHarness&) = delete;
+  InProcessHarness& operator=(const InProcessHarness&) = delete;
+  ~InProcessHarness();
 
  private:
   const WorldConfig& world_;
@@ -72,6 +105,12 @@ class InProcessHarness {
   std::optional<snn_inference::SnnInference> snn_;
   std::map<CommandSource, CommandScript> providers_;
   FrameHook frame_hook_;
+  // The episode in flight (start() .. finish()); drop() forgets it, aborted.
+  void drop(const std::string& reason);
+  std::unique_ptr<InProcessPort> port_;
+  std::unique_ptr<physics::LockstepEpisode> lockstep_;
+  EpisodeRecord rec_;
+  bool step_open_ = false;
 };
 
 struct ClosedLoopConfigs;

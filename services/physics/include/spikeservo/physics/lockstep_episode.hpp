@@ -59,6 +59,16 @@ class LockstepEpisode {
   // Runs the episode started with sim.start() until it ends (or the port ends it).
   LockstepCounters run(LockstepPort& port);
 
+  // The same loop one step at a time, for a driver that answers between the two halves (the
+  // Python environment: the caller sees State(k), then sends its command): open_step() runs the
+  // boundary and publishes State(k) (false: the episode is over, nothing published);
+  // close_step() takes the answers and integrates step k (false: the port ended the episode).
+  // run() is `begin(); while (open_step(port) && close_step(port)) {}`.
+  void begin();
+  bool open_step(LockstepPort& port);
+  bool close_step(LockstepPort& port);
+  [[nodiscard]] const LockstepCounters& counters() const { return counters_; }
+
  private:
   enum class Answer : std::uint8_t { None, Accepted, Rejected };
   // Consumes the commands there are; decides on the first that answers the open step.
@@ -71,6 +81,7 @@ class LockstepEpisode {
   LockstepCounters counters_;
   std::uint64_t rejected_logged_ = 0;
   std::uint64_t missed_logged_ = 0;
+  double since_command_s_ = 0.0;
 };
 
 }  // namespace spikeservo::physics
