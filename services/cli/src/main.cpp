@@ -200,8 +200,8 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
       terminal_seen = terminal_seen || st->terminal;
       if (auto c = script.answer(*st)) command_writer->write(msgs::to_msg(*c));
     }
-    while (!finished && status_reader.take(m)) {
-      if (m.episode_id() != r.episode_id) continue;
+    while (status_reader.take(m)) {  // drained even once finished: unread, they would keep waking the wait
+      if (finished || m.episode_id() != r.episode_id) continue;
       const auto s = msgs::from_msg(m);
       if (!s) continue;
       if (s->event == EpisodeEvent::Started) {

@@ -109,12 +109,7 @@ InProcessHarness::~InProcessHarness() = default;
 EpisodeRecord InProcessHarness::run(const EpisodeRequest& request, std::span<const SourceSelect> selections,
                                     bool record) {
   start(request, selections, record);
-  try {
-    while (step_open_) advance();
-  } catch (...) {
-    drop("the episode failed");
-    throw;
-  }
+  while (step_open_) advance();  // a failure drops the episode
   return finish();
 }
 
@@ -156,7 +151,13 @@ void InProcessHarness::answer(const VelocityCommand& command) {
 
 void InProcessHarness::advance() {
   if (!step_open_) throw std::logic_error("InProcessHarness::advance: no step is open");
-  step_open_ = lockstep_->close_step(*port_) && lockstep_->open_step(*port_);
+  step_open_ = false;  // until the next step is open: a failure in between leaves none open
+  try {
+    step_open_ = lockstep_->close_step(*port_) && lockstep_->open_step(*port_);
+  } catch (...) {
+    drop("the episode failed");
+    throw;
+  }
 }
 
 void InProcessHarness::abort(const std::string& reason) {

@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <stdexcept>
+#include <vector>
 
 namespace spikeservo::harness {
 namespace {
@@ -86,6 +89,58 @@ TEST_F(HarnessTest, ScheduledSwitchHandsOverToTheProviderAtExactlyThatStep) {
       EXPECT_EQ(s.applied_v_W, Eigen::Vector3d(0, 0.1, 0));
     }
   }
+}
+
+// Step by step, a command given after State(k) was seen flies the episode run() flies with the
+// same commands from a provider.
+TEST_F(HarnessTest, AnsweringEachOpenStepByHandGivesTheEpisodeOfRunWithAProvider) {
+  auto command = [](const VehicleState& s) {
+    return VelocityCommand{s.episode_id, s.step, CommandSource::External, {0.2, -0.1 * std::sin(0.1 * s.step), 0.05},
+                           0.0};
+  };
+  EpisodeRequest r = request(sample_initial_pose(3, world_.task), 50, 9);
+  r.source = CommandSource::External;
+  InProcessHarness by_hand(world_, physics_, expert_);
+  by_hand.start(r);
+  std::vector<VehicleState> states;
+  while (by_hand.step_open()) {
+    states.push_back(by_hand.open_step().state);
+    EXPECT_EQ(by_hand.open_step().expert.step, by_hand.open_step().state.step) << "the label is for the open State";
+    by_hand.answer(command(by_hand.open_step().state));
+    by_hand.advance();
+  }
+  const EpisodeRecord done = by_hand.finish();
+  EXPECT_EQ(done.status.outcome, EpisodeOutcome::Completed);
+  EXPECT_EQ(done.status.missed_deadlines, 0U);
+
+  InProcessHarness provided(world_, physics_, expert_);
+  provided.set_provider(CommandSource::External, command);
+  const EpisodeRecord ref = provided.run(r);
+  ASSERT_EQ(states.size() + 1, ref.states.size());
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    EXPECT_EQ(std::memcmp(states[k].body.p_W.data(), ref.states[k].body.p_W.data(), 3 * sizeof(double)), 0) << k;
+  }
+  EXPECT_EQ(done.states.back().body.p_W, ref.states.back().body.p_W);
+}
+
+// A source that throws mid-episode ends that episode (aborted, nothing left open), and the next
+// run starts clean.
+TEST_F(HarnessTest, AFailureMidEpisodeDropsItAndTheNextRunIsUnaffected) {
+  InProcessHarness h(world_, physics_, expert_);
+  h.set_script(CommandSource::External, [](const VehicleState& s) -> std::vector<VelocityCommand> {
+    if (s.step == 5) throw std::runtime_error("controller failed");
+    return {VelocityCommand{s.episode_id, s.step, CommandSource::External, {0.1, 0, 0}, 0.0}};
+  });
+  EpisodeRequest r = request(sample_initial_pose(4, world_.task), 20, 11);
+  r.source = CommandSource::External;
+  EXPECT_THROW((void)h.run(r), std::runtime_error);
+  EXPECT_FALSE(h.step_open());
+  EXPECT_FALSE(h.sim().running());
+  EXPECT_THROW(h.advance(), std::logic_error);
+  h.set_script(CommandSource::External, [](const VehicleState&) { return std::vector<VelocityCommand>{}; });
+  const EpisodeRecord expert_run = h.run(request(sample_initial_pose(4, world_.task), 20, 12));
+  EXPECT_EQ(expert_run.status.outcome, EpisodeOutcome::Completed);
+  EXPECT_EQ(expert_run.states.size(), 21U);
 }
 
 }  // namespace

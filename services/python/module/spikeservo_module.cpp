@@ -17,11 +17,13 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace py = pybind11;
@@ -33,9 +35,30 @@ using env::EnvSetup;
 using env::EnvStep;
 
 std::shared_ptr<const EnvSetup> load_setup(const std::optional<std::filesystem::path>& dir, bool camera,
-                                           const std::vector<std::string>& sets) {
-  return std::make_shared<const EnvSetup>(EnvSetup::load(dir ? *dir : config_dir(), sets, camera));
+                                           const std::vector<std::string>& sets, bool camera_in_loop) {
+  return std::make_shared<const EnvSetup>(EnvSetup::load(dir ? *dir : config_dir(), sets, camera, camera_in_loop));
 }
+
+// One call at a time per object: a second thread calling while the first runs without the GIL
+// (or close() under it) would race on the environment. Held for the call; the object stays alive
+// through the shared_ptr taken with it.
+template <class T>
+class InUse {
+ public:
+  InUse(const std::shared_ptr<T>& object, std::atomic<bool>& busy, const char* what) : object_(object), busy_(busy) {
+    if (!object_) throw py::value_error(fmt::format("the {} is closed", what));
+    if (busy_.exchange(true)) throw py::value_error(fmt::format("the {} is in use by another thread", what));
+  }
+  ~InUse() { busy_ = false; }
+  InUse(const InUse&) = delete;
+  InUse& operator=(const InUse&) = delete;
+  T& operator*() const { return *object_; }
+  T* operator->() const { return object_.get(); }
+
+ private:
+  std::shared_ptr<T> object_;
+  std::atomic<bool>& busy_;
+};
 
 py::array_t<double> vec(const Eigen::Vector3d& v) {
   py::array_t<double> a(3);
@@ -108,7 +131,7 @@ py::array_t<double, py::array::c_style> actions_from(const py::handle& obj, cons
 class Env {
  public:
   Env(std::shared_ptr<const EnvSetup> setup, std::optional<std::uint64_t> seed)
-      : setup_(std::move(setup)), env_(std::make_unique<env::ServoEnv>(*setup_, seed)) {}
+      : setup_(std::move(setup)), env_(std::make_shared<env::ServoEnv>(*setup_, seed)) {}
 
   py::tuple reset(std::optional<std::uint64_t> seed, std::optional<std::vector<double>> pose) {
     std::optional<Eigen::Vector3d> p0;
@@ -116,47 +139,45 @@ class Env {
       if (pose->size() != 3) throw py::value_error("options['pose'] must be three numbers: x, y, z [m]");
       p0 = Eigen::Vector3d((*pose)[0], (*pose)[1], (*pose)[2]);
     }
+    InUse e(env_, busy_, "environment");
     const EnvStep* s = nullptr;
     {
       py::gil_scoped_release nogil;
-      s = &live().reset(seed, p0);
+      s = &e->reset(seed, p0);
     }
     return py::make_tuple(obs_of(*s, setup_->obs_dim()), info_of(*s));
   }
 
   py::tuple step(const py::handle& action) {
     auto a = actions_from(action, "action", {3});
-    env::ServoEnv& e = live();
-    if (!e.episode_open()) {
-      throw py::value_error(e.last().done() ? "the episode has ended (terminated or truncated): call reset()"
-                                            : "no episode yet: call reset() first");
-    }
+    InUse e(env_, busy_, "environment");
     const Eigen::Vector3d v(a.data()[0], a.data()[1], a.data()[2]);
     const EnvStep* s = nullptr;
     {
       py::gil_scoped_release nogil;
-      s = &e.step(v);
+      s = &e->step(v);
     }
     return py::make_tuple(obs_of(*s, setup_->obs_dim()), s->reward, s->terminated, s->truncated, info_of(*s));
   }
 
   py::array_t<std::uint8_t> render() {
-    cv::Mat rgb = live().render();
+    InUse e(env_, busy_, "environment");
+    cv::Mat rgb = e->render();
     py::array_t<std::uint8_t> a({rgb.rows, rgb.cols, 3});
     for (int r = 0; r < rgb.rows; ++r) std::memcpy(a.mutable_data(r, 0, 0), rgb.ptr(r), static_cast<std::size_t>(rgb.cols) * 3);
     return a;
   }
 
-  void close() { env_.reset(); }
+  void close() {
+    if (busy_) throw py::value_error("the environment is in use by another thread");
+    env_.reset();
+  }
   [[nodiscard]] bool closed() const { return !env_; }
 
  private:
-  env::ServoEnv& live() {
-    if (!env_) throw py::value_error("the environment is closed");
-    return *env_;
-  }
   std::shared_ptr<const EnvSetup> setup_;
-  std::unique_ptr<env::ServoEnv> env_;
+  std::shared_ptr<env::ServoEnv> env_;
+  std::atomic<bool> busy_{false};
 };
 
 class VectorEnv {
@@ -167,49 +188,60 @@ class VectorEnv {
     const auto m = env::parse_autoreset_mode(mode);
     if (!m) throw py::value_error(fmt::format("autoreset_mode must be 'next_step', 'same_step' or 'disabled', not '{}'", mode));
     if (n == 0) throw py::value_error("num_envs must be >= 1");
-    v_ = std::make_unique<env::VectorServoEnv>(*setup_, n, threads, seed, *m);
+    v_ = std::make_shared<env::VectorServoEnv>(*setup_, n, threads, seed, *m);
   }
 
-  py::tuple reset(std::optional<std::uint64_t> seed) {
+  py::tuple reset(std::optional<std::uint64_t> seed, const py::object& mask) {
+    InUse v(v_, busy_, "vector environment");
+    std::vector<std::uint8_t> m;
+    if (!mask.is_none()) {
+      py::array a = py::array::ensure(mask);
+      if (!a || a.dtype().kind() != 'b') throw py::type_error("options['reset_mask'] must be an array of bools");
+      auto b = py::array_t<bool, py::array::c_style | py::array::forcecast>::ensure(a);
+      if (b.ndim() != 1 || b.shape(0) != static_cast<py::ssize_t>(v->size())) {
+        throw py::value_error(fmt::format("options['reset_mask'] must have shape ({},)", v->size()));
+      }
+      for (py::ssize_t i = 0; i < b.shape(0); ++i) m.push_back(b.data()[i] ? 1 : 0);
+    }
     {
       py::gil_scoped_release nogil;
-      live().reset(seed);
+      v->reset(seed, m);
     }
-    return py::make_tuple(batch_obs(), batch_info());
+    return py::make_tuple(batch_obs(*v), batch_info(*v));
   }
 
   py::tuple step(const py::handle& actions) {
-    env::VectorServoEnv& v = live();
-    const auto n = static_cast<py::ssize_t>(v.size());
+    InUse v(v_, busy_, "vector environment");
+    const auto n = static_cast<py::ssize_t>(v->size());
     auto a = actions_from(actions, "actions", {n, 3});
     {
       py::gil_scoped_release nogil;
-      v.step({a.data(), static_cast<std::size_t>(3 * n)});
+      v->step({a.data(), static_cast<std::size_t>(3 * n)});
     }
     py::array_t<double> reward(n);
     py::array_t<bool> terminated(n), truncated(n);
     for (py::ssize_t i = 0; i < n; ++i) {
-      const EnvStep& s = v.at(static_cast<std::size_t>(i));
+      const EnvStep& s = v->at(static_cast<std::size_t>(i));
       reward.mutable_data()[i] = s.reward;
       terminated.mutable_data()[i] = s.terminated;
       truncated.mutable_data()[i] = s.truncated;
     }
-    return py::make_tuple(batch_obs(), reward, terminated, truncated, batch_info());
+    return py::make_tuple(batch_obs(*v), reward, terminated, truncated, batch_info(*v));
   }
 
-  void close() { v_.reset(); }
+  void close() {
+    if (busy_) throw py::value_error("the vector environment is in use by another thread");
+    v_.reset();
+  }
   [[nodiscard]] bool closed() const { return !v_; }
-  [[nodiscard]] std::size_t size() { return live().size(); }
-  [[nodiscard]] std::size_t threads() { return live().threads(); }
+  [[nodiscard]] std::size_t size() { return InUse(v_, busy_, "vector environment")->size(); }
+  [[nodiscard]] std::size_t threads() { return InUse(v_, busy_, "vector environment")->threads(); }
 
-  env::VectorServoEnv& live() {
-    if (!v_) throw py::value_error("the vector environment is closed");
-    return *v_;
-  }
+  // For evaluate_policy, which holds it for the whole evaluation.
+  [[nodiscard]] InUse<env::VectorServoEnv> use() { return {v_, busy_, "vector environment"}; }
 
  private:
-  py::array_t<float> batch_obs() {
-    env::VectorServoEnv& v = live();
+  py::array_t<float> batch_obs(const env::VectorServoEnv& v) const {
     const auto n = static_cast<py::ssize_t>(v.size()), d = static_cast<py::ssize_t>(setup_->obs_dim());
     py::array_t<float> obs({n, d});
     for (py::ssize_t i = 0; i < n; ++i) {
@@ -218,22 +250,22 @@ class VectorEnv {
     return obs;
   }
 
-  py::dict batch_info() {
-    env::VectorServoEnv& v = live();
-    const auto n = static_cast<py::ssize_t>(v.size()), d = static_cast<py::ssize_t>(setup_->obs_dim());
+  // The info of every environment's step `of(i)`, as arrays with a leading dimension n.
+  template <class Of>
+  py::dict infos(std::size_t n_envs, Of of) const {
+    const auto n = static_cast<py::ssize_t>(n_envs);
     py::array_t<double> p({n, py::ssize_t{3}}), vel({n, py::ssize_t{3}}), q({n, py::ssize_t{4}}),
         omega({n, py::ssize_t{3}}), expert({n, py::ssize_t{3}}), applied({n, py::ssize_t{3}});
     py::array_t<double> t(n);
     py::array_t<std::uint32_t> step(n), episode(n);
     py::array_t<std::uint64_t> seed(n);
-    py::array_t<bool> visible(n), crashed(n), oob(n), has_final(n);
-    py::array_t<float> final_obs({n, d});
-    py::list outcome;
+    py::array_t<bool> visible(n), crashed(n), oob(n), watchdog(n);
+    py::list outcome, active;
     auto put3 = [](py::array_t<double>& a, py::ssize_t i, const Eigen::Vector3d& x) {
       std::memcpy(a.mutable_data(i, 0), x.data(), 3 * sizeof(double));
     };
     for (py::ssize_t i = 0; i < n; ++i) {
-      const EnvStep& s = v.at(static_cast<std::size_t>(i));
+      const EnvStep& s = of(static_cast<std::size_t>(i));
       const BodyState& b = s.state.body;
       put3(p, i, b.p_W);
       put3(vel, i, b.v_W);
@@ -249,10 +281,9 @@ class VectorEnv {
       visible.mutable_data()[i] = s.marker_visible;
       crashed.mutable_data()[i] = s.state.crashed;
       oob.mutable_data()[i] = s.state.out_of_bounds;
-      const auto& fin = v.final_step(static_cast<std::size_t>(i));
-      has_final.mutable_data()[i] = fin.has_value();
-      std::memcpy(final_obs.mutable_data(i, 0), (fin ? fin->obs : s.obs).data(), static_cast<std::size_t>(d) * sizeof(float));
-      outcome.append(outcome_text(fin ? *fin : s));
+      watchdog.mutable_data()[i] = s.state.watchdog_active;
+      outcome.append(outcome_text(s));
+      active.append(std::string(to_string(s.state.active_source)));
     }
     py::dict info;
     info["p_W"] = p;
@@ -264,20 +295,43 @@ class VectorEnv {
     info["episode_id"] = episode;
     info["seed"] = seed;
     info["expert_action"] = expert;
-    info["applied_v_W"] = applied;
     info["marker_visible"] = visible;
+    info["outcome"] = outcome;
+    info["active_source"] = active;
+    info["applied_v_W"] = applied;
+    info["watchdog"] = watchdog;
     info["crashed"] = crashed;
     info["out_of_bounds"] = oob;
-    info["outcome"] = outcome;
+    return info;
+  }
+
+  py::dict batch_info(const env::VectorServoEnv& v) const {
+    py::dict info = infos(v.size(), [&](std::size_t i) -> const EnvStep& { return v.at(i); });
     if (v.mode() == env::AutoresetMode::SameStep) {
+      // Gymnasium's SAME_STEP: the ended episodes' last observation and info, where the mask says so.
+      const auto n = static_cast<py::ssize_t>(v.size()), d = static_cast<py::ssize_t>(setup_->obs_dim());
+      py::array_t<float> final_obs({n, d});
+      py::array_t<bool> has_final(n);
+      for (py::ssize_t i = 0; i < n; ++i) {
+        const auto& fin = v.final_step(static_cast<std::size_t>(i));
+        has_final.mutable_data()[i] = fin.has_value();
+        std::memcpy(final_obs.mutable_data(i, 0), (fin ? *fin : v.at(static_cast<std::size_t>(i))).obs.data(),
+                    static_cast<std::size_t>(d) * sizeof(float));
+      }
       info["final_obs"] = final_obs;
       info["_final_obs"] = has_final;
+      info["final_info"] = infos(v.size(), [&](std::size_t i) -> const EnvStep& {
+        const auto& fin = v.final_step(i);
+        return fin ? *fin : v.at(i);
+      });
+      info["_final_info"] = has_final;
     }
     return info;
   }
 
   std::shared_ptr<const EnvSetup> setup_;
-  std::unique_ptr<env::VectorServoEnv> v_;
+  std::shared_ptr<env::VectorServoEnv> v_;
+  std::atomic<bool> busy_{false};
 };
 
 // The expert's command for a state given as the environments' info (p_W, v_W, sim_time_s, step,
@@ -294,14 +348,23 @@ class Expert {
     }
     s.body.p_W = vec3_from(info["p_W"], "state['p_W']");
     s.body.v_W = vec3_from(info["v_W"], "state['v_W']");
-    s.sim_time_s = info["sim_time_s"].cast<double>();
-    s.step = info["step"].cast<std::uint32_t>();
-    s.episode_id = info["episode_id"].cast<std::uint32_t>();
+    s.sim_time_s = scalar<double>(info["sim_time_s"], "state['sim_time_s']");
+    s.step = scalar<std::uint32_t>(info["step"], "state['step']");
+    s.episode_id = scalar<std::uint32_t>(info["episode_id"], "state['episode_id']");
     return vec(expert_.command(s).v_W);
   }
   void reset() { expert_.reset(); }
 
  private:
+  template <class T>
+  static T scalar(const py::handle& h, const char* name) {
+    try {
+      return h.cast<T>();
+    } catch (const py::cast_error&) {
+      throw py::type_error(fmt::format("{} must be a {}, got {}", name, std::is_integral_v<T> ? "non-negative int" : "number",
+                                       std::string(py::str(h.get_type()))));
+    }
+  }
   static Eigen::Vector3d vec3_from(const py::handle& h, const char* name) {
     auto a = actions_from(h, name, {3});
     return {a.data()[0], a.data()[1], a.data()[2]};
@@ -374,9 +437,10 @@ std::string evaluate_policy(VectorEnv& fleet, std::uint32_t poses, std::uint64_t
     };
   }
   nlohmann::json summary;
+  auto v = fleet.use();
   {
     py::gil_scoped_release nogil;
-    summary = env::evaluate_policy(fleet.live(), {poses, seed, steps}, cb);
+    summary = env::evaluate_policy(*v, {poses, seed, steps}, cb);
   }
   return summary.dump();
 }
@@ -393,6 +457,8 @@ PYBIND11_MODULE(_core, m) {
       if (p) std::rethrow_exception(p);
     } catch (const sp::config::ConfigError& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const sp::env::EnvStateError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
     }
   });
 
@@ -405,7 +471,8 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("image_shape", [](const EnvSetup& s) {
         return py::make_tuple(s.services.camera.intrinsics.height_px, s.services.camera.intrinsics.width_px, 3);
       });
-  m.def("load_setup", &load_setup, py::arg("config_dir"), py::arg("camera"), py::arg("set"));
+  m.def("load_setup", &load_setup, py::arg("config_dir"), py::arg("camera"), py::arg("set"),
+        py::arg("camera_in_loop"));
 
   py::class_<Env>(m, "Env")
       .def(py::init<std::shared_ptr<const EnvSetup>, std::optional<std::uint64_t>>(), py::arg("setup"), py::arg("seed"))
@@ -419,7 +486,7 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init<std::shared_ptr<const EnvSetup>, std::size_t, std::size_t, std::optional<std::uint64_t>,
                     const std::string&>(),
            py::arg("setup"), py::arg("n"), py::arg("threads"), py::arg("seed"), py::arg("autoreset_mode"))
-      .def("reset", &VectorEnv::reset, py::arg("seed"))
+      .def("reset", &VectorEnv::reset, py::arg("seed"), py::arg("mask"))
       .def("step", &VectorEnv::step, py::arg("actions"))
       .def("close", &VectorEnv::close)
       .def_property_readonly("closed", &VectorEnv::closed)

@@ -27,14 +27,15 @@ _OBS_LOW = np.array([0, -1, -1, 0, -1, -1], dtype=np.float32)
 _OBS_HIGH = np.ones(6, dtype=np.float32)
 
 
-def _setup(config_dir, camera, set):
+def _setup(config_dir, camera, set, camera_in_loop=None):
     if not isinstance(camera, bool):
         raise TypeError(f"camera must be True or False, got {type(camera).__name__}")
     if set is None:
         set = []
     if isinstance(set, str) or not all(isinstance(s, str) for s in set):
         raise TypeError("set must be a list of 'SERVICE:KEY=VALUE' strings (e.g. ['env:reward.crash_penalty=5'])")
-    return _core.load_setup(None if config_dir is None else str(config_dir), camera, list(set))
+    return _core.load_setup(None if config_dir is None else str(config_dir), camera, list(set),
+                            camera if camera_in_loop is None else camera_in_loop)
 
 
 def _seed_arg(seed, name="seed"):
@@ -42,8 +43,8 @@ def _seed_arg(seed, name="seed"):
         return None
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"{name} must be an int or None, got {type(seed).__name__}")
-    if seed < 0:
-        raise ValueError(f"{name} must be >= 0, got {seed}")
+    if not 0 <= seed < 2**64:
+        raise ValueError(f"{name} must be in [0, 2**64), got {seed}")
     return int(seed)
 
 
@@ -91,7 +92,10 @@ class VisualServoEnv:
             if unknown:
                 raise ValueError(f"options: unknown key(s) {sorted(unknown)}; the only option is 'pose'")
             if "pose" in options:
-                pose = [float(x) for x in np.asarray(options["pose"], dtype=np.float64).reshape(-1)]
+                try:
+                    pose = [float(x) for x in np.asarray(options["pose"], dtype=np.float64).reshape(-1)]
+                except (TypeError, ValueError):
+                    raise TypeError(f"options['pose'] must be three numbers x, y, z [m], got {options['pose']!r}") from None
         return self._env.reset(_seed_arg(seed), pose)
 
     def step(self, action):
@@ -129,7 +133,8 @@ class VectorEnv:
     autoreset_mode: 'next_step' (Gymnasium's default: the step after an episode ended returns the
     new episode's first observation, reward 0, the action ignored), 'same_step' (the ending step
     returns the new episode's first observation; info['final_obs'] holds the last one where
-    info['_final_obs']) or 'disabled'.
+    info['_final_obs'], and info['final_info'] its info) or 'disabled' (an ended environment stays
+    ended until reset(options={'reset_mask': mask}) resets it).
     """
 
     def __init__(self, num_envs, threads=None, config_dir=None, camera=True, seed=None, set=None,
@@ -160,9 +165,17 @@ class VectorEnv:
         return self._v.threads
 
     def reset(self, seed=None, options=None):
+        """Resets every environment (seed s: environment i flies s + i), or with
+        options={'reset_mask': mask} only those where the (num_envs,) bool mask is true."""
+        mask = None
         if options is not None:
-            raise ValueError("VectorEnv.reset takes no options")
-        return self._v.reset(_seed_arg(seed))
+            if not isinstance(options, dict):
+                raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+            unknown = set(options) - {"reset_mask"}
+            if unknown:
+                raise ValueError(f"options: unknown key(s) {sorted(unknown)}; the only option is 'reset_mask'")
+            mask = options.get("reset_mask")
+        return self._v.reset(_seed_arg(seed), mask)
 
     def step(self, actions):
         return self._v.step(actions)
@@ -243,12 +256,16 @@ def evaluate_policy(policy=None, poses=50, seed=1000, steps=600, envs=1, config_
     callable returning a fresh policy; its reset(), if it has one, is called at each run's start."""
     if (policy is None) == (policy_factory is None):
         raise ValueError("give exactly one of policy and policy_factory")
+    if seed is None:
+        raise TypeError("seed must be an int: the held-out poses are drawn from it (spikeservo evaluate --seed)")
     for name, v in (("poses", poses), ("steps", steps), ("envs", envs)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
             raise TypeError(f"{name} must be an int, got {type(v).__name__}")
         if v < 1:
             raise ValueError(f"{name} must be >= 1, got {v}")
-    setup = _setup(config_dir, camera, set)
+    # The camera runs in the loop even for a policy of the privileged state: the evaluation records
+    # its features (marker visibility) for every run.
+    setup = _setup(config_dir, camera, set, camera_in_loop=True)
     fleet = _core.VectorEnv(setup, int(envs), 0, 0, "disabled")
     policies = [policy_factory() for _ in range(int(envs))] if policy_factory is not None else [policy] * int(envs)
 

@@ -25,7 +25,7 @@ void EnvConfig::validate(const config::Checker& at) const {
 }
 
 EnvSetup EnvSetup::load(const std::filesystem::path& config_dir, const std::vector<std::string>& service_sets,
-                        bool camera) {
+                        bool camera, std::optional<bool> camera_in_loop) {
   auto overrides = harness::parse_service_sets(service_sets);
   std::vector<std::string> env_sets, world_sets;
   if (auto it = overrides.find("env"); it != overrides.end()) {
@@ -38,6 +38,7 @@ EnvSetup EnvSetup::load(const std::filesystem::path& config_dir, const std::vect
   }
   EnvSetup s;
   s.camera = camera;
+  s.camera_in_loop = camera_in_loop.value_or(camera) || camera;
   s.world = config::load_file<WorldConfig>(config_dir / "world.yaml", world_sets);
   s.services = harness::ClosedLoopConfigs::load(config_dir, overrides);
   s.env = config::load_file<EnvConfig>({}, env_sets);
@@ -60,20 +61,22 @@ ServoEnv::ServoEnv(const EnvSetup& setup, std::optional<std::uint64_t> seed, std
       seed_stride_(seed_stride),
       next_episode_id_(first_episode_id),
       episode_id_stride_(episode_id_stride) {
-  if (setup.camera) loop_->add_camera(setup.services.camera);
+  if (setup.camera_in_loop) loop_->add_camera(setup.services.camera);
 }
 
 ServoEnv::~ServoEnv() = default;
 
 const EnvStep& ServoEnv::reset(std::optional<std::uint64_t> seed, const std::optional<Eigen::Vector3d>& p0_W) {
-  if (seed) next_seed_ = *seed;
-  EpisodeRequest r = seeded_request(next_episode_id_, next_seed_, setup_.env.steps, setup_.world.task,
-                                    CommandSource::External);
+  EpisodeRequest r = seeded_request(next_episode_id_, seed.value_or(next_seed_), setup_.env.steps,
+                                    setup_.world.task, CommandSource::External);
   if (p0_W) r.pose.p_W = *p0_W;
   return reset_to(r);
 }
 
 const EnvStep& ServoEnv::reset_to(const EpisodeRequest& request) {
+  if (const auto why = loop_->sim().check_request(request)) {
+    throw std::invalid_argument("invalid episode request: " + *why);  // before anything changes
+  }
   if (loop_->step_open()) {  // dropped: physics ends it as a pre-empting request would
     loop_->abort("reset before the episode ended");
     (void)loop_->finish();
@@ -99,7 +102,9 @@ const EnvStep& ServoEnv::reset_to(const EpisodeRequest& request) {
 
 const EnvStep& ServoEnv::step(const std::optional<Eigen::Vector3d>& action_W) {
   if (!loop_->step_open()) {
-    throw std::logic_error(last_.done() ? "the episode is over: call reset()" : "no episode: call reset() first");
+    throw EnvStateError(last_.done()                    ? "the episode has ended (terminated or truncated): call reset()"
+                        : last_.state.episode_id == 0   ? "no episode yet: call reset() first"
+                                                        : "the episode failed: call reset()");
   }
   const VehicleState& s = loop_->open_step().state;
   if (action_W) {

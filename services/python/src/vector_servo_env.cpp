@@ -55,15 +55,21 @@ void VectorServoEnv::for_each(const std::function<void(std::size_t)>& fn) {
   });
 }
 
-void VectorServoEnv::reset(std::optional<std::uint64_t> seed) {
+void VectorServoEnv::reset(std::optional<std::uint64_t> seed, std::span<const std::uint8_t> mask) {
+  if (!mask.empty() && mask.size() != envs_.size()) {
+    throw std::invalid_argument(fmt::format("reset_mask: expected {} entries, got {}", envs_.size(), mask.size()));
+  }
   for_each([&](std::size_t i) {
+    if (!mask.empty() && mask[i] == 0) return;
     final_[i].reset();
     shown_[i] = envs_[i]->reset(seed ? std::optional<std::uint64_t>(*seed + i) : std::nullopt);
   });
+  reset_once_ = true;
 }
 
 void VectorServoEnv::step(std::span<const double> actions_W) {
   const std::size_t n = envs_.size();
+  if (!reset_once_) throw EnvStateError("no episode yet: call reset() first");
   if (actions_W.size() != 3 * n) {
     throw std::invalid_argument(fmt::format("actions: expected {} values ({} environments x 3), got {}", 3 * n, n,
                                             actions_W.size()));
@@ -75,13 +81,15 @@ void VectorServoEnv::step(std::span<const double> actions_W) {
       }
     }
     if (mode_ == AutoresetMode::Disabled && !envs_[i]->episode_open()) {
-      throw std::logic_error(fmt::format("environment {} has ended (autoreset disabled): reset() first", i));
+      throw EnvStateError(fmt::format("environment {} has ended (autoreset disabled): reset it first "
+                                      "(reset(options={{'reset_mask': ...}}) resets only some)",
+                                      i));
     }
   }
   for_each([&](std::size_t i) {
     ServoEnv& e = *envs_[i];
     final_[i].reset();
-    if (!e.episode_open()) {  // NextStep: ended in the last step (or never reset)
+    if (!e.episode_open()) {  // NextStep: ended in the last step (or failed)
       shown_[i] = e.reset();
       return;
     }

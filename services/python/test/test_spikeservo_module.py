@@ -183,13 +183,38 @@ def test_vector_env_next_step_autoreset_starts_the_next_seed_one_step_after_the_
     np.testing.assert_array_equal(info["applied_v_W"], 0.0)  # the action for the reset step is ignored
 
 
-def test_vector_env_same_step_autoreset_returns_the_final_observation_in_info():
+def test_vector_env_same_step_autoreset_returns_the_final_observation_and_info():
     venv = spikeservo.VectorEnv(1, seed=50, camera=False, set=["env:steps=2"], autoreset_mode="same_step")
     venv.reset()
     venv.step(np.zeros((1, 3)))
     obs, reward, terminated, truncated, info = venv.step(np.zeros((1, 3)))
-    assert truncated[0] and info["_final_obs"][0] and info["step"][0] == 0
+    assert truncated[0] and info["_final_obs"][0] and info["_final_info"][0]
+    assert info["step"][0] == 0 and info["seed"][0] == 51 and info["outcome"] == ["running"]  # the new episode
     assert not np.array_equal(info["final_obs"][0], obs[0])
+    final = info["final_info"]
+    assert final["step"][0] == 2 and final["seed"][0] == 50 and final["outcome"] == ["completed"]
+    assert reward[0] == pytest.approx(-np.linalg.norm(final["p_W"][0] - venv.target_W))
+
+
+def test_vector_env_disabled_autoreset_resets_only_the_masked_environments():
+    venv = spikeservo.VectorEnv(2, seed=55, camera=False, set=["env:steps=2"], autoreset_mode="disabled")
+    with pytest.raises(ValueError, match="call reset"):
+        venv.step(np.zeros((2, 3)))  # never reset
+    venv.reset()
+    venv.step(np.zeros((2, 3)))
+    _, _, _, truncated, _ = venv.step(np.zeros((2, 3)))
+    assert truncated.all()
+    with pytest.raises(ValueError, match="environment 0 has ended"):
+        venv.step(np.zeros((2, 3)))
+    obs, info = venv.reset(options={"reset_mask": np.array([True, False])})
+    assert info["step"].tolist() == [0, 2] and info["seed"].tolist() == [57, 56]
+    venv.reset(options={"reset_mask": np.array([False, True])})
+    _, _, _, _, info = venv.step(np.zeros((2, 3)))
+    assert info["step"].tolist() == [1, 1]
+    with pytest.raises(ValueError, match=r"shape \(2,\)"):
+        venv.reset(options={"reset_mask": np.array([True])})
+    with pytest.raises(TypeError, match="array of bools"):
+        venv.reset(options={"reset_mask": np.array([1, 0])})
 
 
 def test_vector_env_results_do_not_depend_on_the_number_of_threads():
@@ -246,13 +271,68 @@ def test_bad_vector_actions_step_no_environment():
     (dict(set=["no colon"]), ValueError, "SERVICE:KEY=VALUE"),
     (dict(set="env:steps=3"), TypeError, "list of 'SERVICE:KEY=VALUE'"),
     (dict(camera="yes"), TypeError, "camera must be True or False"),
-    (dict(seed=-1), ValueError, "seed must be >= 0"),
+    (dict(seed=-1), ValueError, r"seed must be in \[0, 2\*\*64\)"),
+    (dict(seed=2**64), ValueError, "seed must be in"),
     (dict(seed=1.5), TypeError, "seed must be an int"),
     (dict(config_dir="/nonexistent"), ValueError, "/nonexistent"),
 ])
 def test_bad_settings_raise_with_a_message_naming_them(kwargs, error, message):
     with pytest.raises(error, match=message):
         spikeservo.VisualServoEnv(**kwargs)
+
+
+def test_a_refused_reset_leaves_the_running_episode_and_the_seed_sequence_alone():
+    env = spikeservo.VisualServoEnv(camera=False, seed=80)
+    env.reset()
+    env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="invalid episode request"):
+        env.reset(seed=99, options={"pose": [100.0, 0.0, 1.0]})
+    _, _, _, _, info = env.step(np.zeros(3))
+    assert info["step"] == 2 and info["seed"] == 80
+    _, info = env.reset()
+    assert info["seed"] == 81
+
+
+def test_a_second_thread_cannot_step_or_close_an_environment_in_use():
+    import threading
+    env = spikeservo.VisualServoEnv(seed=81)  # with the camera: a step takes long enough to overlap
+    env.reset()
+    errors = []
+    stop = threading.Event()
+
+    def hammer():
+        while not stop.is_set():
+            try:
+                env.step(np.zeros(3))
+            except ValueError as e:
+                errors.append(str(e))
+
+    threads = [threading.Thread(target=hammer) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for _ in range(200):
+        try:
+            env.close()
+            break
+        except ValueError as e:
+            errors.append(str(e))
+    stop.set()
+    for t in threads:
+        t.join()
+    assert all("in use by another thread" in e or "closed" in e or "call reset" in e for e in errors), set(errors)
+    if not env.closed:
+        env.close()
+    with pytest.raises(ValueError, match="closed"):
+        env.step(np.zeros(3))
+
+
+def test_expert_refuses_a_state_of_the_wrong_type_naming_the_key():
+    expert = spikeservo.Expert()
+    state = {"p_W": [0.0, 0.0, 1.0], "v_W": [0.0, 0.0, 0.0], "sim_time_s": 0.0, "step": "zero", "episode_id": 1}
+    with pytest.raises(TypeError, match=r"state\['step'\]"):
+        expert.command(state)
+    with pytest.raises(ValueError, match="missing key 'v_W'"):
+        expert.command({"p_W": [0, 0, 1]})
 
 
 def test_a_closed_environment_refuses_every_call():
@@ -275,6 +355,8 @@ def test_bad_options_and_vector_arguments_are_refused():
         env.reset(options={"speed": 1})
     with pytest.raises(ValueError, match="three numbers"):
         env.reset(options={"pose": [1, 2]})
+    with pytest.raises(TypeError, match=r"options\['pose'\]"):
+        env.reset(options={"pose": ["a", 1, 2]})
     with pytest.raises(ValueError, match="invalid episode request"):
         env.reset(options={"pose": [100.0, 0.0, 1.0]})  # outside the flight box: physics refuses it
     env.reset(seed=3)  # and stays usable
@@ -308,6 +390,9 @@ def test_evaluate_policy_scores_a_policy_that_copies_the_expert_like_the_expert(
 
     summary = spikeservo.evaluate_policy(policy_factory=Copy, poses=2, steps=60, envs=1, camera=False)
     assert summary["snn"]["runs"] == 2 and summary["expert"]["runs"] == 2
+    # the camera ran for the recording although the policy sees the state: nothing is missing
+    assert all(r["missing_samples"] == 0 for r in summary["runs"])
+    assert summary["expert"]["marker_lost_fraction"]["mean"] < 0.5
     assert summary["snn"]["success_rate"] == summary["expert"]["success_rate"]
     # float32 observations: the copy is close to the expert, not bit-equal
     assert summary["snn"]["final_error_m"]["mean"] == pytest.approx(summary["expert"]["final_error_m"]["mean"], abs=2e-3)
@@ -354,14 +439,29 @@ def test_a_short_pytorch_bc_run_writes_weights_the_cpp_flies_identically(tmp_pat
     cpp = spikeservo.SnnPolicy(weights)  # snn_inference's core
     env = spikeservo.VisualServoEnv(seed=9, set=["env:steps=80"])
     obs, info = env.reset()
+    flown, torch_cmd, torch_spikes = [], [], []
     for _ in range(80):
         a_cpp = cpp.step(obs)
         a_torch = torch_controller(obs)
         assert cpp.last_spike_count == int(torch_controller.last_spikes[0])
         np.testing.assert_allclose(a_cpp, a_torch, atol=1e-4)
+        flown.append(obs)
+        torch_cmd.append(a_torch)
+        torch_spikes.append(int(torch_controller.last_spikes[0]))
         obs, _, terminated, truncated, _ = env.step(a_cpp)
         if terminated or truncated:
             break
+    # spikeservo-snn replay over the observations the policy flew: the same spikes and commands
+    with open(tmp_path / "flown.csv", "w") as f:
+        f.write("q,dx,dy,s,gx,gy\n")
+        for row in flown:
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    subprocess.run([str(SNN_CLI), "replay", "--weights", str(weights), "--obs", str(tmp_path / "flown.csv"), "--out",
+                    str(tmp_path / "replayed.csv")], check=True, capture_output=True)
+    replay = np.genfromtxt(tmp_path / "replayed.csv", delimiter=",", names=True)
+    assert replay["spikes"].astype(int).tolist() == torch_spikes
+    np.testing.assert_allclose(np.column_stack([replay["vx"], replay["vy"], replay["vz"]]), np.array(torch_cmd),
+                               atol=1e-4)
     # and deterministic: the same seed writes the same file
     again = tmp_path / "bc2.safetensors"
     subprocess.run([sys.executable, str(EXAMPLES / "train_bc.py"), "--episodes", "4", "--envs", "2", "--steps", "40",

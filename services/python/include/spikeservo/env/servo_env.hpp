@@ -27,6 +27,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -43,12 +44,21 @@ struct EnvSetup {
   WorldConfig world;
   harness::ClosedLoopConfigs services;
   EnvConfig env;
-  bool camera = true;
+  bool camera = true;          // the observation is the camera's o (else the privileged state)
+  bool camera_in_loop = true;  // the camera runs every step (for the observation, or for a recording)
 
-  // Throws config::ConfigError naming the file, key or service that is wrong.
+  // Throws config::ConfigError naming the file, key or service that is wrong. `camera_in_loop`
+  // defaults to `camera`.
   static EnvSetup load(const std::filesystem::path& config_dir, const std::vector<std::string>& service_sets,
-                       bool camera);
+                       bool camera, std::optional<bool> camera_in_loop = std::nullopt);
   [[nodiscard]] std::size_t obs_dim() const { return camera ? kCameraObsDim : kStateObsDim; }
+};
+
+// Stepping an environment that has no step open (never reset, ended, failed): the caller's
+// mistake, raised to Python as ValueError.
+class EnvStateError : public std::logic_error {
+ public:
+  using std::logic_error::logic_error;
 };
 
 // What reset() and step() show: the observation of the newest State and what came with it.
@@ -80,7 +90,8 @@ class ServoEnv {
   ServoEnv& operator=(const ServoEnv&) = delete;
 
   // Starts an episode with the seeded pose (or `p0_W`), EXTERNAL flying. A running episode is
-  // dropped. A pose physics refuses: std::invalid_argument, nothing started.
+  // dropped. A pose physics refuses: std::invalid_argument, and nothing changed (a running
+  // episode runs on, the next seed is the same).
   const EnvStep& reset(std::optional<std::uint64_t> seed = std::nullopt,
                        const std::optional<Eigen::Vector3d>& p0_W = std::nullopt);
   // Starts exactly `request` (an evaluation's run: its seed, pose and source).
@@ -88,7 +99,7 @@ class ServoEnv {
   // Answers the open step with `action_W` [m/s], clipped to env.action_v_max_mps, and shows the
   // next State. nullopt: no EXTERNAL answer (the request's own source flies, e.g. the expert).
   // A non-finite action: std::invalid_argument, the step stays open. No open step (never reset,
-  // or done): std::logic_error.
+  // done, or failed): EnvStateError.
   const EnvStep& step(const std::optional<Eigen::Vector3d>& action_W);
 
   // The current camera view, the detection drawn, RGB (rendered for the newest State when the

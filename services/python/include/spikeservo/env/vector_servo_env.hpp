@@ -21,7 +21,8 @@ namespace spikeservo::env {
 //             (reward 0, neither terminated nor truncated; the action given for it is ignored).
 //   SameStep: the step that ends an episode resets at once: it shows the new episode's first
 //             observation, with the ended episode's last one kept as final_observation.
-//   Disabled: an ended environment stays ended until reset(); stepping it is a std::logic_error.
+//   Disabled: an ended environment stays ended until reset() (of it alone, with a mask);
+//             stepping it is an EnvStateError.
 enum class AutoresetMode : std::uint8_t { NextStep, SameStep, Disabled };
 std::optional<AutoresetMode> parse_autoreset_mode(std::string_view text);  // "next_step", "same_step", "disabled"
 
@@ -34,11 +35,12 @@ class VectorServoEnv {
   VectorServoEnv(const VectorServoEnv&) = delete;
   VectorServoEnv& operator=(const VectorServoEnv&) = delete;
 
-  // Resets every environment (seed s: environment i flies s + i).
-  void reset(std::optional<std::uint64_t> seed = std::nullopt);
+  // Resets every environment, or those whose `mask` entry is true (seed s: environment i flies
+  // s + i).
+  void reset(std::optional<std::uint64_t> seed = std::nullopt, std::span<const std::uint8_t> mask = {});
   // One step of every environment; actions_W holds n rows of (vx, vy, vz) [m/s]. Every action is
   // checked first: a non-finite one is a std::invalid_argument naming the environment, and no
-  // environment has stepped.
+  // environment has stepped. Before the first reset(): EnvStateError.
   void step(std::span<const double> actions_W);
 
   // Runs fn(i) for every environment on the threads (the Python module's and the evaluation's
@@ -61,6 +63,7 @@ class VectorServoEnv {
   std::vector<std::optional<EnvStep>> final_;
   std::size_t threads_;
   AutoresetMode mode_;
+  bool reset_once_ = false;
   struct Pool;  // a oneTBB arena of `threads_` threads
   std::unique_ptr<Pool> pool_;
 };
