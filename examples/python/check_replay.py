@@ -12,7 +12,7 @@ two-stage leaky output at odd layer sizes; the C++-initialised `spikeservo-snn i
 when the repository has it, a weights file the C++ learner wrote, replayed on the observations
 snn_inference received in flight, also compared with what snn_inference answered then.
 
-    PYTHONPATH=build/python python3 examples/python/check_replay.py [--snn build/bin/spikeservo-snn]
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/check_replay.py [--snn build/bin/spikeservo-snn]
 
 Prints one line per case and a one-line verdict; exits 1 if any check fails.
 """

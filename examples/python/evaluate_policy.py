@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Flies a Python policy through the project's evaluation and prints its metrics.
 
-    PYTHONPATH=build/python python3 examples/python/evaluate_policy.py --weights bc.safetensors
-    PYTHONPATH=build/python python3 examples/python/evaluate_policy.py --policy mypolicies:hover
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/evaluate_policy.py --weights bc.safetensors
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/evaluate_policy.py --policy mypolicies:hover
 
 `--weights W` flies the torch SNN loaded from W (spikeservo_torch.SnnController: stepped one
 control step at a time, its LIF state and leaky output carried from step to step and reset at

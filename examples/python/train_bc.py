@@ -42,7 +42,7 @@ The weights are saved with the project's metadata (and `run.plan`, the plan as t
 writes it), so `spikeservo-snn replay` reproduces the torch commands and `deploy/up.sh fly-snn
 --weights W` flies them (with the default model config, which is deploy/config/snn_inference.yaml's).
 
-    PYTHONPATH=build/python python3 examples/python/train_bc.py --episodes 200 --envs 2 --out bc.safetensors
+    PYTHONPATH=build/python /usr/bin/python3 examples/python/train_bc.py --episodes 200 --envs 2 --out bc.safetensors
 
 Deterministic for a --seed: torch's and numpy's generators, the initial weights, the DAgger draws
 and the episode seeds (episode e of the run is reset with seed + e) all derive from it.

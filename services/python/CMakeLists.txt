@@ -38,14 +38,14 @@ if(SPIKESERVO_BUILD_PYTHON)
       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
     set_tests_properties(python_module_test PROPERTIES
       LABELS unit TIMEOUT 600
-      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SPIKESERVO_BUILD_DIR=${CMAKE_BINARY_DIR};SPIKESERVO_SOURCE_DIR=${SPIKESERVO_SOURCE_DIR}")
+      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${CMAKE_BINARY_DIR}/python;SPIKESERVO_BUILD_DIR=${CMAKE_BINARY_DIR};SPIKESERVO_SOURCE_DIR=${SPIKESERVO_SOURCE_DIR}")
     # The PyTorch policy of examples/python against the C++ (spikeservo-snn replay) and its scripts.
     add_test(NAME python_examples_test
       COMMAND ${SPIKESERVO_PYTHON} -m pytest -q -p no:cacheprovider ${SPIKESERVO_SOURCE_DIR}/examples/python
       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
     set_tests_properties(python_examples_test PROPERTIES
       LABELS unit TIMEOUT 600
-      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SPIKESERVO_BUILD_DIR=${CMAKE_BINARY_DIR}")
+      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${CMAKE_BINARY_DIR}/python;SPIKESERVO_BUILD_DIR=${CMAKE_BINARY_DIR}")
     add_dependencies(spikeservo_python spikeservo-snn spikeservo)
   endif()
 endif()
