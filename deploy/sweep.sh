@@ -119,14 +119,17 @@ def metrics(s):
         # over the runs that got within 0.10 m; none if none did
         "time_to_0.10m_s": snn["time_to_radius_s"]["median"] if snn["time_to_radius_s"]["n"] > 0 else None,
         "jerk_ratio": snn["jerk_mean_mps"]["mean"] / expert["jerk_mean_mps"]["mean"],
-        "tracking_ratio": s["tracking"].get("max_ratio"),  # none when no step from 300 on was compared
+        # from step 300: the worst excess over 1.5 x the expert's + 2 cm (the target; <= 0 is met),
+        # and the bare worst ratio beside it; none when no step from 300 on was compared
+        "tracking_excess_cm": 100 * s["tracking"]["max_excess_m"] if "max_excess_m" in s["tracking"] else None,
+        "tracking_ratio": s["tracking"].get("max_ratio"),
         "rate_in_band": snn["rate_in_band_fraction"]["mean"],
     }
 
 keys = ["success", "median_error_x_cm", "median_error_y_cm", "median_error_z_cm", "time_to_0.10m_s",
-        "jerk_ratio", "tracking_ratio", "rate_in_band"]
+        "jerk_ratio", "tracking_excess_cm", "tracking_ratio", "rate_in_band"]
 heads = ["success", "median \\|error\\| x (cm)", "y (cm)", "z (cm)", "time to 0.10 m (s)", "jerk (x expert)",
-         "tracking (worst x expert)", "rate in band"]
+         "tracking: worst excess over 1.5 x expert + 2 cm (cm)", "bare ratio (worst x expert)", "rate in band"]
 result = {"seeds": seeds, "recipes": []}
 rows = []
 for name in names:

@@ -441,9 +441,9 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
   }
   EXPECT_DOUBLE_EQ(s["expert"]["success_rate"].get<double>(), 0.0) << "80 steps are too few to arrive";
   EXPECT_TRUE(std::filesystem::exists(out / "summary.md"));
-  // summary.json judges issue 6's targets; 80 steps never reach step 300, so tracking cannot be met.
+  // summary.json judges the quality targets; 80 steps never reach step 300, so tracking cannot be met.
   ASSERT_TRUE(s.contains("targets")) << s.dump();
-  EXPECT_EQ(s["targets"].size(), 8U);
+  EXPECT_EQ(s["targets"].size(), 9U);
   EXPECT_FALSE(s["tracking"]["met"].get<bool>());
   EXPECT_EQ(s["tracking"]["steps_compared"].get<int>(), 0);
 
@@ -487,7 +487,7 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
                                    std::min<std::size_t>(frame_steps["snn"].size(), 4);
   EXPECT_EQ(embedded, std::size(figures) + frames_shown) << "every figure and up to 4 frames per controller";
   EXPECT_THAT(page, HasSubstr("<table>"));
-  EXPECT_THAT(page, HasSubstr("quality target (issue 6)"));
+  EXPECT_THAT(page, HasSubstr("<th>quality target</th>"));
   EXPECT_THAT(page, HasSubstr("<td>median final |error| x</td>")) << "an escaped | stays inside its cell";
 
   // The same evaluation with the closed loop in this process records the same runs byte for byte.

@@ -1,4 +1,4 @@
-# evaluator: SNN against expert from the same initial poses (issue 6). The core scores recorded
+# evaluator: SNN against expert from the same initial poses. The core scores recorded
 # runs; the runner (node/) flies them over DDS for `spikeservo evaluate`.
 spikeservo_library(spikeservo_evaluator_core
   SOURCES src/eval_metrics.cpp src/eval_recording.cpp src/evaluation.cpp

@@ -138,30 +138,42 @@ std::vector<double> mean_error_curve(const std::vector<EvalRun>& runs, const std
 
 namespace {
 
-// SNN against expert mean error curves from `from_step` on: the worst ratio and where.
+// SNN against expert mean error curves from `from_step` on. Judged: snn(k) <= ratio x expert(k) +
+// slack at every step (the worst excess over that bound and where). Reported beside it, the bare
+// ratio snn(k) / expert(k) of the earlier definition (expert floored at 1 mm).
 nlohmann::json tracking_json(const std::vector<double>& expert, const std::vector<double>& snn, const QualityTargets& q) {
   const std::size_t from = q.tracking_from_step, end = std::min(expert.size(), snn.size());
-  nlohmann::json t{{"from_step", from}, {"ratio_target", q.tracking_ratio}};
+  nlohmann::json t{{"from_step", from}, {"ratio_target", q.tracking_ratio}, {"slack_m", q.tracking_slack_m}};
   if (end <= from) {
     t["steps_compared"] = 0;
     t["met"] = false;
+    t["ratio_met"] = false;
     return t;
   }
-  double worst = 0;
-  std::size_t worst_k = from, within = 0;
+  double worst_ratio = 0, worst_excess = -1e300;
+  std::size_t worst_ratio_k = from, worst_excess_k = from, within = 0, ratio_within = 0;
   for (std::size_t k = from; k < end; ++k) {
-    // A floor of 1 mm keeps an expert sitting exactly on the target from making any ratio infinite.
+    const double bound = q.tracking_ratio * expert[k] + q.tracking_slack_m;
+    within += snn[k] <= bound ? 1 : 0;
+    if (snn[k] - bound > worst_excess) worst_excess = snn[k] - bound, worst_excess_k = k;
     const double r = snn[k] / std::max(expert[k], 1e-3);
-    within += r <= q.tracking_ratio ? 1 : 0;
-    if (r > worst) worst = r, worst_k = k;
+    ratio_within += r <= q.tracking_ratio ? 1 : 0;
+    if (r > worst_ratio) worst_ratio = r, worst_ratio_k = k;
   }
+  const double n = static_cast<double>(end - from);
   t["steps_compared"] = end - from;
-  t["max_ratio"] = worst;
-  t["max_ratio_step"] = worst_k;
-  t["steps_within_fraction"] = static_cast<double>(within) / static_cast<double>(end - from);
+  t["max_excess_m"] = worst_excess;  // <= 0: within the bound everywhere
+  t["max_excess_step"] = worst_excess_k;
+  t["snn_mean_error_m_at_max_excess"] = snn[worst_excess_k];
+  t["bound_m_at_max_excess"] = q.tracking_ratio * expert[worst_excess_k] + q.tracking_slack_m;
+  t["steps_within_fraction"] = static_cast<double>(within) / n;
+  t["met"] = within == end - from;
+  t["max_ratio"] = worst_ratio;
+  t["max_ratio_step"] = worst_ratio_k;
+  t["ratio_steps_within_fraction"] = static_cast<double>(ratio_within) / n;
+  t["ratio_met"] = ratio_within == end - from;
   t["snn_mean_error_m_at_from"] = snn[from];
   t["expert_mean_error_m_at_from"] = expert[from];
-  t["met"] = within == end - from;
   return t;
 }
 
@@ -169,7 +181,7 @@ nlohmann::json target_json(std::string name, std::string required, std::string r
   return {{"target", std::move(name)}, {"required", std::move(required)}, {"reached", std::move(reached)}, {"met", met}};
 }
 
-// Issue 6's targets, each judged from the aggregates.
+// The quality targets, each judged from the aggregates.
 nlohmann::json targets_json(const nlohmann::json& ex, const nlohmann::json& sn, const nlohmann::json& tracking,
                             const QualityTargets& q) {
   nlohmann::json out = nlohmann::json::array();
@@ -189,13 +201,27 @@ nlohmann::json targets_json(const nlohmann::json& ex, const nlohmann::json& sn, 
   }
   out.push_back(target_json(
       fmt::format("mean error curve from step {}", q.tracking_from_step),
-      fmt::format("<= {:g} x expert's at every step", q.tracking_ratio),
+      fmt::format("<= {:g} x expert's + {:g} cm at every step", q.tracking_ratio, 100 * q.tracking_slack_m),
       tracking.value("steps_compared", 0) > 0
-          ? fmt::format("worst {:.2f} x at step {} ({:.0f} % of steps within)", tracking["max_ratio"].get<double>(),
-                        tracking["max_ratio_step"].get<std::size_t>(),
-                        100 * tracking["steps_within_fraction"].get<double>())
+          ? fmt::format("worst {:.3g} cm against {:.3g} cm at step {} ({:.0f} % of steps within); bare ratio: worst "
+                        "{:.2f} x at step {}",
+                        100 * tracking["snn_mean_error_m_at_max_excess"].get<double>(),
+                        100 * tracking["bound_m_at_max_excess"].get<double>(),
+                        tracking["max_excess_step"].get<std::size_t>(),
+                        100 * tracking["steps_within_fraction"].get<double>(), tracking["max_ratio"].get<double>(),
+                        tracking["max_ratio_step"].get<std::size_t>())
           : std::string("no step to compare"),
       tracking["met"].get<bool>()));
+  const auto& t_ex = ex["time_to_radius_s"];
+  const auto& t_sn = sn["time_to_radius_s"];
+  const bool both_reach = t_ex["n"].get<int>() > 0 && t_sn["n"].get<int>() > 0;
+  out.push_back(target_json(
+      "median time to first within the radius",
+      both_reach ? fmt::format("<= {:.3g} s ({:g} x expert {:.3g} s)", q.time_to_radius_ratio * t_ex["median"].get<double>(),
+                               q.time_to_radius_ratio, t_ex["median"].get<double>())
+                 : fmt::format("<= {:g} x expert's", q.time_to_radius_ratio),
+      t_sn["n"].get<int>() > 0 ? fmt::format("{:.3g} s", t_sn["median"].get<double>()) : std::string("never"),
+      both_reach && t_sn["median"].get<double>() <= q.time_to_radius_ratio * t_ex["median"].get<double>()));
   const double band = sn.contains("rate_in_band_fraction") ? sn["rate_in_band_fraction"]["mean"].get<double>() : 0.0;
   out.push_back(target_json("steps with the spike rate in the band", fmt::format(">= {:.0f} %", 100 * q.min_rate_in_band),
                             fmt::format("{:.1f} %", 100 * band), band >= q.min_rate_in_band));
@@ -329,7 +355,7 @@ std::string summary_markdown(const nlohmann::json& s) {
                : std::string("—");
   });
   if (s.contains("targets")) {
-    md += "\n| quality target (issue 6) | required | reached | met |\n|---|---|---|---|\n";
+    md += "\n| quality target | required | reached | met |\n|---|---|---|---|\n";
     const auto cell_text = [](const nlohmann::json& j) { return md_cell(j.get<std::string>()); };
     for (const auto& t : s["targets"]) {
       md += fmt::format("| {} | {} | {} | {} |\n", cell_text(t["target"]), cell_text(t["required"]),

@@ -150,10 +150,50 @@ TEST(EvalMetrics, TrackingComparesTheMeanErrorCurvesFromStep300AndEachTargetIsJu
   EXPECT_FALSE(v.at("median final |error| x"));
   EXPECT_TRUE(v.at("median final |error| y")) << "no error off the x axis";
   const std::string md = summary_markdown(lagging);
-  EXPECT_THAT(md, HasSubstr("| mean error curve from step 300 | <= 1.5 x expert's at every step | "
-                            "worst 3.50 x at step 300 (0 % of steps within) | **no** |"));
+  EXPECT_THAT(md, HasSubstr("| mean error curve from step 300 | <= 1.5 x expert's + 2 cm at every step | "
+                            "worst 7 cm against 5 cm at step 300 (0 % of steps within); bare ratio: worst 3.50 x at "
+                            "step 300 | **no** |"));
+  EXPECT_THAT(md, HasSubstr("| quality target | required | reached | met |"));
   EXPECT_THAT(md, HasSubstr("| median final \\|error\\| x | <= 6 cm (2 x expert 2 cm + 2 cm) | 7 cm | **no** |"))
       << "a | inside a cell is escaped";
+}
+
+// An expert a few millimetres from p* makes a bare ratio judge millimetres: 1 cm against 4 mm is
+// 2.5 x. The target adds the per-axis target's 2 cm slack, and keeps the bare ratio beside it.
+TEST(EvalMetrics, TrackingNearAMillimetreExpertIsJudgedWithTheSlackAndTheBareRatioIsKept) {
+  const EvalConfig cfg;
+  std::vector<EvalRun> runs{approach(CommandSource::Expert, 400, 0.004), approach(CommandSource::Snn, 400, 0.01)};
+  std::vector<RunMetrics> metrics;
+  for (const auto& r : runs) metrics.push_back(compute_metrics(r, kTarget, cfg));
+  const auto s = summary_json(runs, metrics, cfg);
+  EXPECT_TRUE(s["tracking"]["met"].get<bool>()) << "1 cm <= 1.5 x 0.4 cm + 2 cm";
+  EXPECT_NEAR(s["tracking"]["max_excess_m"].get<double>(), 0.01 - (1.5 * 0.004 + 0.02), 1e-9);
+  EXPECT_FALSE(s["tracking"]["ratio_met"].get<bool>());
+  EXPECT_NEAR(s["tracking"]["max_ratio"].get<double>(), 2.5, 1e-9);
+  EXPECT_TRUE(verdicts(s).at("mean error curve from step 300"));
+}
+
+// The SNN's median time to first within 0.10 m against 1.2 x the expert's.
+TEST(EvalMetrics, ArrivingLaterThanTheExpertBeyondTheRatioFailsTheTimeTarget) {
+  const EvalConfig cfg;
+  auto delayed = [](std::uint32_t delay_steps) {
+    EvalRun r = approach(CommandSource::Snn, 400, 0.02);
+    for (auto& st : r.steps) {
+      const double x = st.step < delay_steps ? 0.0 : std::min(0.98, 0.01 * (st.step - delay_steps));
+      st.p_W = r.p0_W + Eigen::Vector3d(x, 0, 0);
+    }
+    return r;
+  };
+  auto verdict = [&](std::uint32_t delay_steps) {
+    std::vector<EvalRun> runs{approach(CommandSource::Expert, 400, 0.02), delayed(delay_steps)};
+    std::vector<RunMetrics> metrics;
+    for (const auto& r : runs) metrics.push_back(compute_metrics(r, kTarget, cfg));
+    return verdicts(summary_json(runs, metrics, cfg)).at("median time to first within the radius");
+  };
+  // The expert arrives at step 91 (3.64 s): 1.2 x is 4.37 s, step 109.
+  EXPECT_TRUE(verdict(0));
+  EXPECT_TRUE(verdict(18)) << "step 109";
+  EXPECT_FALSE(verdict(19)) << "step 110";
 }
 
 TEST(EvalMetrics, MeanErrorCurveDropsRunsThatEndedEarly) {

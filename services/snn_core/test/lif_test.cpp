@@ -1,4 +1,4 @@
-// Hand-computed single-neuron sequences of the LIF layer (Norse LIFCell semantics, issue 4):
+// Hand-computed single-neuron sequences of the LIF layer (Norse LIFCell semantics):
 // a = dt tau_mem_inv = 0.01, b = dt tau_syn_inv = 0.005, v_th = 0.3.
 #include "snn_test_support.hpp"
 #include "spikeservo/snn/lif.hpp"

@@ -1,5 +1,5 @@
 #pragma once
-// Evaluation metrics (issue 6): what one controller's flight from one initial pose scores, and the
+// Evaluation metrics: what one controller's flight from one initial pose scores, and the
 // aggregates over poses. DDS-free: the recorder (node/eval_runner.cpp) fills EvalRun from the
 // State, Features, Command and SnnTelemetry streams; everything here is a pure function of it.
 
@@ -58,21 +58,27 @@ struct NetworkSize {
   int leaky_stages = 0;  // leaky output stages (0: none): two multiply-adds per stage, command component and step
 };
 
-// Issue 6's quality targets on held-out poses (the seed paper shows only plots; these make its
-// claims measurable). summary.json judges each one.
+// The quality targets on held-out poses (the seed paper shows only plots; these make its claims
+// measurable). summary.json judges each one.
 struct QualityTargets {
   double min_snn_success = 0.95;
   double min_expert_success = 1.0;
   double axis_error_ratio = 2.0;     // SNN median |final error| per axis <= ratio x expert's + slack
   double axis_error_slack_m = 0.02;
-  std::uint32_t tracking_from_step = 300;  // from this step on, the SNN's mean error curve is
-  double tracking_ratio = 1.5;             // within ratio x the expert's at every step
+  // Tracking: from this step on, the SNN's mean error curve stays within ratio x the expert's +
+  // slack at every step. The slack is the per-axis target's: the expert sits a few millimetres
+  // from p*, and a bare ratio to a 4 mm curve would judge millimetres of noise. The bare ratio
+  // (the earlier definition) is still reported beside it.
+  std::uint32_t tracking_from_step = 300;
+  double tracking_ratio = 1.5;
+  double tracking_slack_m = 0.02;
   double min_rate_in_band = 0.95;    // mean over runs of the in-band fraction after the warm-up
   double jerk_ratio = 2.0;           // SNN mean jerk <= ratio x expert's
+  double time_to_radius_ratio = 1.2; // SNN median time to first within the radius <= ratio x expert's
 };
 
 struct EvalConfig {
-  double success_radius_m = 0.10;  // issue 6: final error below this, and no crash
+  double success_radius_m = 0.10;  // success: final error below this, and no crash
   double rate_low = 0.05;          // seed paper eq. 12's band
   double rate_high = 0.18;
   std::uint32_t rate_warmup_steps = 50;  // the loss's N_w cap: the band is judged after it

@@ -20,7 +20,7 @@ inline constexpr int kCmdDim = 3;
 inline constexpr int kMaxOutputStages = 4;
 
 struct SnnModelConfig {
-  int proj_hidden = 64;          // fc1 outputs = LayerNorm width (issue 4)
+  int proj_hidden = 64;          // fc1 outputs = LayerNorm width (this project's choice)
   int neurons = 128;             // LIF layer width (paper 2.2)
   double layer_norm_eps = 1e-5;  // torch.nn.LayerNorm default
   int internal_steps = 8;        // T, LIF steps per control step (paper 2.2)
