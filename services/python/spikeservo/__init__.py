@@ -48,6 +48,18 @@ def _seed_arg(seed, name="seed"):
     return int(seed)
 
 
+def _options(options, allowed):
+    """The reset options as a dict, refusing a non-dict and any key but `allowed`."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+    unknown = set(options) - {allowed}
+    if unknown:
+        raise ValueError(f"options: unknown key(s) {sorted(unknown)}; the only option is '{allowed}'")
+    return options
+
+
 def _spaces(setup):
     high = np.asarray(setup.action_high, dtype=np.float32)
     action = _box(-high, high)
@@ -84,18 +96,12 @@ class VisualServoEnv:
     def reset(self, seed=None, options=None):
         """Starts an episode from the seeded pose (options={'pose': [x, y, z]} to choose it).
         Returns (obs, info)."""
-        pose = None
-        if options is not None:
-            if not isinstance(options, dict):
-                raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
-            unknown = set(options) - {"pose"}
-            if unknown:
-                raise ValueError(f"options: unknown key(s) {sorted(unknown)}; the only option is 'pose'")
-            if "pose" in options:
-                try:
-                    pose = [float(x) for x in np.asarray(options["pose"], dtype=np.float64).reshape(-1)]
-                except (TypeError, ValueError):
-                    raise TypeError(f"options['pose'] must be three numbers x, y, z [m], got {options['pose']!r}") from None
+        pose = _options(options, "pose").get("pose")
+        if pose is not None:
+            try:
+                pose = [float(x) for x in np.asarray(pose, dtype=np.float64).reshape(-1)]
+            except (TypeError, ValueError):
+                raise TypeError(f"options['pose'] must be three numbers x, y, z [m], got {pose!r}") from None
         return self._env.reset(_seed_arg(seed), pose)
 
     def step(self, action):
@@ -167,14 +173,7 @@ class VectorEnv:
     def reset(self, seed=None, options=None):
         """Resets every environment (seed s: environment i flies s + i), or with
         options={'reset_mask': mask} only those where the (num_envs,) bool mask is true."""
-        mask = None
-        if options is not None:
-            if not isinstance(options, dict):
-                raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
-            unknown = set(options) - {"reset_mask"}
-            if unknown:
-                raise ValueError(f"options: unknown key(s) {sorted(unknown)}; the only option is 'reset_mask'")
-            mask = options.get("reset_mask")
+        mask = _options(options, "reset_mask").get("reset_mask")
         return self._v.reset(_seed_arg(seed), mask)
 
     def step(self, actions):

@@ -400,24 +400,29 @@ def test_evaluate_policy_scores_a_policy_that_copies_the_expert_like_the_expert(
     assert "| runs | 2 | 2 |" in table
 
 
+def replay(weights, obs, tmp_path, name):
+    """spikeservo-snn replay of `obs` (rows of q, dx, dy, s, gx, gy) from a fresh state."""
+    with open(tmp_path / f"{name}.csv", "w") as f:
+        f.write("q,dx,dy,s,gx,gy\n")
+        for row in obs:
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    subprocess.run([str(SNN_CLI), "replay", "--weights", str(weights), "--obs", str(tmp_path / f"{name}.csv"), "--out",
+                    str(tmp_path / f"{name}_out.csv")], check=True, capture_output=True)
+    return np.genfromtxt(tmp_path / f"{name}_out.csv", delimiter=",", names=True)
+
+
 def test_snn_policy_from_python_answers_as_the_inference_service_replays(tmp_path):
     weights = tmp_path / "w.safetensors"
     subprocess.run([str(SNN_CLI), "init", "--seed", "3", "--out", str(weights)], check=True, capture_output=True)
     rng = np.random.default_rng(0)
     obs = np.column_stack([rng.uniform(0, 1, 40), rng.uniform(-1, 1, (40, 2)), rng.uniform(0, 1, 40),
                            rng.uniform(-1, 1, (40, 2))]).astype(np.float32)
-    with open(tmp_path / "o.csv", "w") as f:
-        f.write("q,dx,dy,s,gx,gy\n")
-        for row in obs:
-            f.write(",".join(repr(float(x)) for x in row) + "\n")
-    subprocess.run([str(SNN_CLI), "replay", "--weights", str(weights), "--obs", str(tmp_path / "o.csv"), "--out",
-                    str(tmp_path / "r.csv")], check=True, capture_output=True)
-    replay = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
+    replayed = replay(weights, obs, tmp_path, "random")
     policy = spikeservo.SnnPolicy(weights)
     for k, o in enumerate(obs):
         cmd = policy.step(o)
-        assert policy.last_spike_count == int(replay["spikes"][k]), k
-        np.testing.assert_allclose(cmd, [replay["vx"][k], replay["vy"][k], replay["vz"][k]], atol=1e-6)
+        assert policy.last_spike_count == int(replayed["spikes"][k]), k
+        np.testing.assert_allclose(cmd, [replayed["vx"][k], replayed["vy"][k], replayed["vz"][k]], atol=1e-6)
     with pytest.raises(ValueError, match="no such file"):
         spikeservo.SnnPolicy(tmp_path / "missing.safetensors")
     # evaluated, an SNN's spike rates are scored as the evaluation scores snn_inference's telemetry
@@ -452,15 +457,9 @@ def test_a_short_pytorch_bc_run_writes_weights_the_cpp_flies_identically(tmp_pat
         if terminated or truncated:
             break
     # spikeservo-snn replay over the observations the policy flew: the same spikes and commands
-    with open(tmp_path / "flown.csv", "w") as f:
-        f.write("q,dx,dy,s,gx,gy\n")
-        for row in flown:
-            f.write(",".join(repr(float(x)) for x in row) + "\n")
-    subprocess.run([str(SNN_CLI), "replay", "--weights", str(weights), "--obs", str(tmp_path / "flown.csv"), "--out",
-                    str(tmp_path / "replayed.csv")], check=True, capture_output=True)
-    replay = np.genfromtxt(tmp_path / "replayed.csv", delimiter=",", names=True)
-    assert replay["spikes"].astype(int).tolist() == torch_spikes
-    np.testing.assert_allclose(np.column_stack([replay["vx"], replay["vy"], replay["vz"]]), np.array(torch_cmd),
+    replayed = replay(weights, flown, tmp_path, "flown")
+    assert replayed["spikes"].astype(int).tolist() == torch_spikes
+    np.testing.assert_allclose(np.column_stack([replayed["vx"], replayed["vy"], replayed["vz"]]), np.array(torch_cmd),
                                atol=1e-4)
     # and deterministic: the same seed writes the same file
     again = tmp_path / "bc2.safetensors"
