@@ -160,12 +160,6 @@ void InProcessHarness::advance() {
   }
 }
 
-void InProcessHarness::abort(const std::string& reason) {
-  if (!step_open_) throw std::logic_error("InProcessHarness::abort: no step is open");
-  sim_.abort(reason);
-  step_open_ = false;
-}
-
 EpisodeRecord InProcessHarness::finish() {
   if (step_open_ || !port_) throw std::logic_error("InProcessHarness::finish: the episode has not ended");
   if (port_->recording()) rec_.states.push_back(sim_.state());

@@ -74,14 +74,9 @@ const EnvStep& ServoEnv::reset(std::optional<std::uint64_t> seed, const std::opt
 }
 
 const EnvStep& ServoEnv::reset_to(const EpisodeRequest& request) {
-  if (const auto why = loop_->sim().check_request(request)) {
-    throw std::invalid_argument("invalid episode request: " + *why);  // before anything changes
-  }
-  if (loop_->step_open()) {  // dropped: physics ends it as a pre-empting request would
-    loop_->abort("reset before the episode ended");
-    (void)loop_->finish();
-  }
-  loop_->start(request, {}, /*record=*/false);  // throws std::invalid_argument for a refused pose
+  // A refused pose: std::invalid_argument before anything changes; else an episode in flight is
+  // dropped, as a pre-empting request drops it.
+  loop_->start(request, {}, /*record=*/false);
   next_seed_ = request.seed + seed_stride_;
   next_episode_id_ = request.episode_id + episode_id_stride_;
   recording_.reset();
@@ -92,11 +87,7 @@ const EnvStep& ServoEnv::reset_to(const EpisodeRequest& request) {
   }
   last_ = EnvStep{};
   last_.seed = request.seed;
-  if (loop_->step_open()) {
-    show_open_step();
-  } else {
-    show_end(loop_->finish().status);
-  }
+  show();
   return last_;
 }
 
@@ -119,16 +110,20 @@ const EnvStep& ServoEnv::step(const std::optional<Eigen::Vector3d>& action_W) {
     }
   }
   loop_->advance();
-  if (loop_->step_open()) {
-    show_open_step();
-  } else {
-    show_end(loop_->finish().status);
-  }
+  show();
   const VehicleState& now = last_.state;
   const RewardConfig& rw = setup_.env.reward;
   last_.reward = -rw.distance_weight * (now.body.p_W - setup_.world.task.target_W).norm() -
                  (now.crashed ? rw.crash_penalty : 0.0) - (now.out_of_bounds ? rw.out_of_bounds_penalty : 0.0);
   return last_;
+}
+
+void ServoEnv::show() {
+  if (loop_->step_open()) {
+    show_open_step();
+  } else {
+    show_end(loop_->finish().status);
+  }
 }
 
 void ServoEnv::show_open_step() {
@@ -165,8 +160,8 @@ void ServoEnv::show_end(const EpisodeStatus& status) {
 void ServoEnv::fill_obs(const VehicleState& s, const FeatureVector* f) {
   auto& obs = last_.obs;
   obs.fill(0.0F);
+  if (f != nullptr) last_features_ = *f;  // render() draws its detection
   if (setup_.camera) {
-    if (f != nullptr) last_features_ = *f;
     for (std::size_t i = 0; i < kCameraObsDim; ++i) obs[i] = f != nullptr ? f->o[i] : 0.0F;
     return;
   }

@@ -169,6 +169,15 @@ def test_vector_env_steps_each_environment_as_its_own_single_environment():
             np.testing.assert_array_equal(info["p_W"][i], inf["p_W"])
 
 
+def test_vector_env_info_has_every_key_of_the_single_environments_info():
+    _, single = spikeservo.VisualServoEnv(camera=False, seed=1).reset()
+    _, batch = spikeservo.VectorEnv(2, camera=False, seed=1).reset()
+    assert set(batch) == set(single)
+    for key, value in single.items():
+        assert len(batch[key]) == 2, key
+        np.testing.assert_array_equal(np.asarray(batch[key][0]), np.asarray(value), err_msg=key)
+
+
 def test_vector_env_next_step_autoreset_starts_the_next_seed_one_step_after_the_end():
     venv = spikeservo.VectorEnv(2, seed=40, camera=False, set=["env:steps=3"])
     venv.reset()

@@ -84,8 +84,6 @@ class InProcessHarness {
   [[nodiscard]] const OpenStep& open_step() const;
   void answer(const VelocityCommand& command);
   void advance();
-  // Ends the open episode before its end (outcome Aborted, as a pre-empting request does).
-  void abort(const std::string& reason);
   EpisodeRecord finish();
 
   [[nodiscard]] physics::PhysicsSim& sim() { return sim_; }

@@ -120,6 +120,7 @@ class ServoEnv {
   [[nodiscard]] Eigen::Vector3d target_W() const { return setup_.world.task.target_W; }
 
  private:
+  void show();  // the open step, or the end once the episode is over
   void show_open_step();
   void show_end(const EpisodeStatus& status);
   void fill_obs(const VehicleState& s, const FeatureVector* f);
@@ -132,7 +133,7 @@ class ServoEnv {
   std::uint32_t next_episode_id_;
   std::uint32_t episode_id_stride_;
   EnvStep last_;
-  FeatureVector last_features_;  // with the camera: the newest State's
+  FeatureVector last_features_;  // with the camera in the loop: the newest State's
   std::optional<evaluator::EvalRecording> recording_;
   std::optional<evaluator::EvalRun> run_;
   std::optional<evaluator::EvalJob> pending_job_;
