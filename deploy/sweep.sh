@@ -10,13 +10,17 @@
 #
 # FILE has one recipe a line: a name, then KEY=VALUE overrides of the learner's config
 # (snn_learner.yaml), and model:KEY=VALUE overrides of the SNN model, applied to the learner
-# (snn.model.KEY) and to snn_inference (model.KEY) alike. '#' starts a comment. E.g.
+# (snn.model.KEY) and to snn_inference (model.KEY) alike, and physics:KEY=VALUE, camera:KEY=VALUE
+# or expert:KEY=VALUE overrides of those services, for training and evaluation alike. '#' starts a
+# comment. E.g.
 #   main
 #   paper  dagger.beta=0 snn.training.loss.rate_penalty=episode model:output_decay=0
+#   paper_floating_marker  dagger.beta=0 model:output_decay=0 physics:board_collides=false
 #
 # Run again with the same arguments, it resumes: finished runs are kept, an interrupted training
 # continues from its checkpoint. A run that fails is reported as failed (OUT/<recipe>/seed<s>/
-# status says why) and never averaged in; --retry-failed runs those again.
+# status says why) and never averaged in; --retry-failed runs those again (a training that finished
+# is kept, and only its evaluation runs again).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 source "$here/lib.sh"
@@ -32,7 +36,7 @@ while [ $# -gt 0 ]; do
     --eval-seed) eval_seed=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --retry-failed) retry=1; shift ;;
-    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) die "unknown option $1 (see --help)" ;;
   esac
 done
@@ -65,6 +69,10 @@ while IFS= read -r line || [ -n "$line" ]; do
       learner+=(--set "snn.model.${kv#model:}")
       inference+=(--inference-set "model.${kv#model:}")
       worker_inference+=(--service-set "snn_inference:model.${kv#model:}")
+    elif [[ "$kv" =~ ^(physics|camera|expert): ]]; then
+      # the world the vehicle flies in: the same for training and evaluation
+      inference+=(--service-set "$kv")
+      worker_inference+=(--service-set "$kv")
     else
       learner+=(--set "$kv")
     fi
@@ -78,19 +86,23 @@ while IFS= read -r line || [ -n "$line" ]; do
         say "$name seed $s: $(head -n 1 "$status") (kept)"
         continue
       fi
-      rm -rf "$dir"
+      # A finished training is kept: only its evaluation runs again.
+      grep -qs "^trained" "$dir/train.err" || rm -rf "$dir"
+      rm -rf "$dir/eval" "$status"
     fi
     mkdir -p "$dir"
-    resume=()
-    [ -f "$dir/train/checkpoints/training_state.safetensors" ] && resume=(--resume)
-    say "$name seed $s: training ${resume[*]:+(resuming) }$episodes episodes, $workers workers"
-    if ! "$cli" train --in-process --workers "$workers" --episodes "$episodes" --set seed="$s" \
-        ${learner[@]+"${learner[@]}"} ${worker_inference[@]+"${worker_inference[@]}"} --run-dir "$dir/train" ${resume[@]+"${resume[@]}"} >"$dir/train.out" 2>"$dir/train.err"; then
-      echo "failed: training ($(tail -n 1 "$dir/train.err"))" >"$status"
-      say "$name seed $s: $(cat "$status")"
-      continue
+    if ! grep -qs "^trained" "$dir/train.err"; then
+      resume=()
+      [ -f "$dir/train/checkpoints/training_state.safetensors" ] && resume=(--resume)
+      say "$name seed $s: training ${resume[*]:+(resuming) }$episodes episodes, $workers workers"
+      if ! "$cli" train --in-process --workers "$workers" --episodes "$episodes" --set seed="$s" \
+          ${learner[@]+"${learner[@]}"} ${worker_inference[@]+"${worker_inference[@]}"} --run-dir "$dir/train" ${resume[@]+"${resume[@]}"} >"$dir/train.out" 2>"$dir/train.err"; then
+        echo "failed: training ($(tail -n 1 "$dir/train.err"))" >"$status"
+        say "$name seed $s: $(cat "$status")"
+        continue
+      fi
+      grep -q "^trained" "$dir/train.err" || { echo "interrupted" >&2; exit 130; }  # a signal stopped it: resumable
     fi
-    grep -q "^trained" "$dir/train.err" || { echo "interrupted" >&2; exit 130; }  # a signal stopped it: resumable
     say "$name seed $s: evaluating $poses poses x $steps steps"
     if ! "$cli" evaluate --in-process --workers "$workers" --weights "$dir/train/checkpoints/latest.safetensors" \
         --poses "$poses" --steps "$steps" --seed "$eval_seed" --frames 0 --out "$dir/eval" \
@@ -104,68 +116,10 @@ while IFS= read -r line || [ -n "$line" ]; do
 done <"$recipes"
 [ ${#names[@]} -gt 0 ] || die "$recipes holds no recipe"
 
-python3 - "$out" "$seeds" "${names[@]}" <<'PY'
-import json, math, os, sys
-out, seeds, names = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
-
-def metrics(s):
-    snn, expert = s["snn"], s["expert"]
-    axis = snn["final_error_abs_m"]
-    return {
-        "success": snn["success_rate"],
-        "median_error_x_cm": 100 * axis["x"]["median"],
-        "median_error_y_cm": 100 * axis["y"]["median"],
-        "median_error_z_cm": 100 * axis["z"]["median"],
-        # over the runs that got within 0.10 m; none if none did
-        "time_to_0.10m_s": snn["time_to_radius_s"]["median"] if snn["time_to_radius_s"]["n"] > 0 else None,
-        "jerk_ratio": snn["jerk_mean_mps"]["mean"] / expert["jerk_mean_mps"]["mean"],
-        # from step 300: the worst excess over 1.5 x the expert's + 2 cm (the target; <= 0 is met),
-        # and the bare worst ratio beside it; none when no step from 300 on was compared
-        "tracking_excess_cm": 100 * s["tracking"]["max_excess_m"] if "max_excess_m" in s["tracking"] else None,
-        "tracking_ratio": s["tracking"].get("max_ratio"),
-        "rate_in_band": snn["rate_in_band_fraction"]["mean"],
-    }
-
-keys = ["success", "median_error_x_cm", "median_error_y_cm", "median_error_z_cm", "time_to_0.10m_s",
-        "jerk_ratio", "tracking_excess_cm", "tracking_ratio", "rate_in_band"]
-heads = ["success", "median \\|error\\| x (cm)", "y (cm)", "z (cm)", "time to 0.10 m (s)", "jerk (x expert)",
-         "tracking: worst excess over 1.5 x expert + 2 cm (cm)", "bare ratio (worst x expert)", "rate in band"]
-result = {"seeds": seeds, "recipes": []}
-rows = []
-for name in names:
-    runs, finished = [], []
-    for s in range(1, seeds + 1):
-        d = os.path.join(out, name, f"seed{s}")
-        status = open(os.path.join(d, "status")).read().strip() if os.path.exists(os.path.join(d, "status")) else "not run"
-        run = {"seed": s, "status": status}
-        if status == "done":
-            run["metrics"] = metrics(json.load(open(os.path.join(d, "eval", "summary.json"))))
-            finished.append(run["metrics"])
-        runs.append(run)
-    stats = {}
-    for k in keys:
-        v = [m[k] for m in finished if m[k] is not None and math.isfinite(m[k])]
-        if v:
-            mean = sum(v) / len(v)
-            sd = math.sqrt(sum((x - mean) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
-            stats[k] = {"mean": mean, "sd": sd, "n": len(v)}
-    result["recipes"].append({"name": name, "runs": runs, "finished": len(finished), "stats": stats})
-    def cell(k):
-        if k not in stats:
-            return "—"
-        m, sd = stats[k]["mean"], stats[k]["sd"]
-        if k in ("success", "rate_in_band"):
-            return f"{100 * m:.1f} ± {100 * sd:.1f} %"
-        return f"{m:.3g} ± {sd:.2g}"
-    failed = [f"seed {r['seed']}: {r['status']}" for r in runs if r["status"] != "done"]
-    rows.append(f"| {name} | {len(finished)} of {seeds} | " + " | ".join(cell(k) for k in keys) + " |")
-    if failed:
-        rows.append(f"| | not averaged: {'; '.join(failed)} |" + " |" * len(keys))
-with open(os.path.join(out, "sweep.json"), "w") as f:
-    json.dump(result, f, indent=2)
-md = ["| recipe | seeds finished | " + " | ".join(heads) + " |", "|---|---|" + "---|" * len(keys)] + rows
-text = "\n".join(md) + "\n\nmean ± sd over the seeds that finished (sd over seeds, n - 1).\n"
-open(os.path.join(out, "sweep.md"), "w").write(text)
-print(text, end="")
-PY
+spread=()
+for name in "${names[@]}"; do
+  spread+=(--recipe "$name")
+  for ((s = 1; s <= seeds; s++)); do spread+=("$s=$out/$name/seed$s"); done
+done
+/usr/bin/python3 "$root/deploy/report/seed_spread.py" "$out/sweep" "${spread[@]}"
 say "table: $out/sweep.md (and sweep.json)"

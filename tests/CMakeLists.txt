@@ -74,6 +74,13 @@ spikeservo_unit_test(sweep_test
   TIMEOUT 300)
 add_dependencies(sweep_test spikeservo)
 
+# deploy/report's evidence and seed-spread scripts on made-up evaluations (pytest, Debian's
+# python3-pytest; matplotlib and PyYAML as deploy/setup.sh installs them).
+add_test(NAME report_scripts_test
+  COMMAND ${SPIKESERVO_PYTHON} -m pytest -q -p no:cacheprovider ${SPIKESERVO_SOURCE_DIR}/deploy/report/test
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(report_scripts_test PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
 spikeservo_unit_test(workers_test
   SOURCES workers_test.cpp
   DEPS spikeservo_test_support nlohmann_json::nlohmann_json

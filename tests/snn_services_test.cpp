@@ -513,14 +513,14 @@ TEST(SnnServicesTest, EvaluateFliesBothControllersFromTheSamePosesAndTheReportDr
 // away with it (on a failed assertion too). It skips setup and build: the suite has built, and a
 // rebuild here would relink binaries that the tests running beside it are executing.
 struct MainJob {
-  explicit MainJob(const std::string& args)
+  explicit MainJob(const std::string& args, std::chrono::seconds timeout = 180s)
       : dir(make_dir()),
         result(testing::run_command("SPIKESERVO_DOMAIN=" + std::to_string(lease.id()) + " SPIKESERVO_EXIT_WITH_PID=" +
                                         std::to_string(getpid()) + " SPIKESERVO_SKIP_SETUP_BUILD=1 SPIKESERVO_BUILD_DIR=" +
                                         shell_quote(ServiceSet::build_dir().string()) + " bash " +
                                         shell_quote((ServiceSet::source_dir() / "deploy" / "run.sh").string()) + " " +
                                         args + " --run-dir " + shell_quote(dir.string()),
-                                    180s)) {}
+                                    timeout)) {}
   ~MainJob() { std::filesystem::remove_all(dir); }
   MainJob(const MainJob&) = delete;
   MainJob& operator=(const MainJob&) = delete;
@@ -572,11 +572,28 @@ TEST(SnnServicesTest, TheMainJobSmokeRunTrainsEvaluatesReportsAndStopsEverything
 TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenceAndEvaluator) {
   // --paper sets the model back to the paper's in three processes; had any of them kept
   // deploy/config's model, snn_inference would refuse the learner's weights or evaluate the file.
-  const MainJob job("--paper --smoke");  // this order once dropped the loss keys
+  // Two training seeds: the second one trains and flies the same way, and the seeds' table has both.
+  const MainJob job("--paper --smoke --seeds 2", 360s);  // this order once dropped the loss keys
   const auto& r = job.result;
   const auto& dir = job.dir;
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_THAT(r.out, HasSubstr("the paper's Algorithm 1"));
+  EXPECT_THAT(r.out, HasSubstr("Training seeds 1 to 2, each evaluated on the same 1 held-out poses"));
+  EXPECT_THAT(r.out, HasSubstr("| paper | 2 of 2 |"));
+  const auto seeds = nlohmann::json::parse(testing::read_bytes(dir / "seeds.json"));
+  ASSERT_EQ(seeds["recipes"].size(), 1U);
+  EXPECT_EQ(seeds["recipes"][0]["finished"], 2);
+  for (const auto& run : seeds["recipes"][0]["runs"]) EXPECT_EQ(run["status"], "done") << run.dump();
+  // The second seed's weights are its own training's, flown from the first seed's poses.
+  EXPECT_NE(testing::read_bytes(dir / "train" / "checkpoints" / "latest.safetensors"),
+            testing::read_bytes(dir / "seed2" / "train" / "checkpoints" / "latest.safetensors"));
+  const auto first = nlohmann::json::parse(testing::read_bytes(dir / "eval" / "summary.json"));
+  const auto second = nlohmann::json::parse(testing::read_bytes(dir / "seed2" / "eval" / "summary.json"));
+  EXPECT_EQ(first["seed"], second["seed"]);
+  EXPECT_EQ(first["runs"][0]["p0"], second["runs"][0]["p0"]);
+  const auto mean_x = seeds["recipes"][0]["stats"]["median_error_x_cm"]["mean"].get<double>();
+  EXPECT_NEAR(mean_x, 50.0 * (first["snn"]["final_error_abs_m"]["x"]["median"].get<double>() +
+                              second["snn"]["final_error_abs_m"]["x"]["median"].get<double>()), 1e-9);
   const auto w = snn::load_weights(dir / "train" / "checkpoints" / "latest.safetensors");
   EXPECT_DOUBLE_EQ(w.model.output_decay, 0.0);
   EXPECT_EQ(w.model.v_max_mps, Eigen::Vector3d(0.35, 0.35, 0.25));

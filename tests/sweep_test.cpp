@@ -30,8 +30,8 @@ TEST(SweepTest, RecipesAgainstSeedsMakeOneTableAFailingRecipeIsReportedNotAverag
     std::ofstream r(dir / "recipes.txt");
     r << "# two recipes that train, one that cannot\n"
          "main\n"
-         "short_memory  model:output_decay=0.5   # the model key reaches learner and snn_inference alike\n"
-         "broken  no_such_key=1\n";
+         "short_memory  model:output_decay=0.5 physics:board_collides=false  # model: learner and snn_inference alike\n"
+         "broken  camera:no_such_key=1   # a service key reaches that service's config, which refuses it\n";
   }
   const std::string sweep = "bash " + shell_quote((ServiceSet::source_dir() / "deploy" / "sweep.sh").string()) +
                             " --recipes " + shell_quote((dir / "recipes.txt").string()) +
@@ -66,6 +66,18 @@ TEST(SweepTest, RecipesAgainstSeedsMakeOneTableAFailingRecipeIsReportedNotAverag
   EXPECT_THAT(again.out, HasSubstr("main seed 2: done (kept)"));
   EXPECT_THAT(again.out, Not(HasSubstr("training 4 episodes")));
   EXPECT_EQ(read_text(dir / "out" / "sweep.md"), table);
+
+  // A run whose evaluation failed: --retry-failed evaluates it again and keeps its training.
+  {
+    std::ofstream status(dir / "out" / "main" / "seed1" / "status");
+    status << "failed: evaluation (made up by the test)\n";
+  }
+  const auto retried = testing::run_command(sweep + " --retry-failed", 120s);
+  ASSERT_EQ(retried.exit_code, 0) << retried.err;
+  EXPECT_THAT(retried.out, HasSubstr("main seed 1: evaluating"));
+  EXPECT_THAT(retried.out, Not(HasSubstr("main seed 1: training")));
+  EXPECT_THAT(retried.out, HasSubstr("broken seed 1: training"));  // a failed training runs again
+  EXPECT_EQ(read_text(dir / "out" / "sweep.md"), table) << "the same training, evaluated again, gives the same row";
 
   const auto bad = testing::run_command(sweep + " --seeds 0", 30s);
   EXPECT_NE(bad.exit_code, 0);

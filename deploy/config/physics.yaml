@@ -5,6 +5,7 @@ physics_rate_hz: 1000     # Bullet fixed step
 control_period_s: 0.04    # 25 Hz control steps; State(k) is published every period
 max_steps: 100000         # longest episode accepted
 trim_thrust_base_to_hover: true  # use this model's hover PWM as the firmware thrust base (docs/physics.md)
+board_collides: true      # false: the marker board is a picture only, nothing to hit (a counterfactual, docs/results.md)
 
 lockstep:
   command_deadline_s: 1.0   # wall-clock wait for Command(k) before the watchdog flies the step

@@ -33,7 +33,8 @@ def load_run(path):
     def col(name):
         return np.array([float(r[name]) if r[name] != "" else np.nan for r in rows])
     run = {k: col(k) for k in ("step", "t_s", "px", "py", "pz", "vx", "vy", "vz", "expert_vx", "expert_vy",
-                               "expert_vz", "snn_vx", "snn_vy", "snn_vz", "visible", "rate", "spikes")}
+                               "expert_vz", "snn_vx", "snn_vy", "snn_vz", "q", "dx", "dy", "s", "gx", "gy",
+                               "visible", "rate", "spikes")}
     return run
 
 

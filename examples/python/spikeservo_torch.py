@@ -104,9 +104,11 @@ class SnnModelConfig:
     v_max_mps: Tuple[float, float, float] = (0.35, 0.35, 0.25)  # paper 2.1, eq. 7
     output_decay: float = 0.8  # leaky output d (this project; the paper's readout is 0)
     output_stages: int = 1
+    command_limit_mps: Tuple[float, float, float] = (0.0, 0.0, 0.0)  # flown command's clip; 0: none
 
     def __post_init__(self) -> None:
         self.v_max_mps = tuple(float(v) for v in self.v_max_mps)
+        self.command_limit_mps = tuple(float(v) for v in self.command_limit_mps)
 
     def validate(self) -> None:
         """The C++ range checks (snn_config.cpp SnnModelConfig::validate)."""
@@ -131,12 +133,16 @@ class SnnModelConfig:
         need(len(self.v_max_mps) == 3 and all(v > 0 for v in self.v_max_mps), "v_max_mps", "must be 3 positive values")
         need(0.0 <= self.output_decay <= 0.999, "output_decay", "must be in [0, 0.999]")
         need(1 <= self.output_stages <= MAX_OUTPUT_STAGES, "output_stages", f"must be in [1, {MAX_OUTPUT_STAGES}]")
+        need(len(self.command_limit_mps) == 3 and all(v >= 0 for v in self.command_limit_mps), "command_limit_mps",
+             "must be 3 non-negative values")
 
     def to_metadata(self) -> Dict[str, str]:
         """`model.<key>` strings as the C++ writes them ("model.v_th": "0.3")."""
         out = {}
         for f in dataclasses.fields(self):
             out["model." + f.name] = _yaml_scalar_text(getattr(self, f.name))
+        if not any(self.command_limit_mps):  # as snn_checkpoint.cpp: no clip is written as a file without the key
+            del out["model.command_limit_mps"]
         return out
 
     @classmethod
@@ -520,13 +526,18 @@ class SnnPolicy(torch.nn.Module):
 
     def step(self, obs: torch.Tensor, state: Optional[SnnState] = None):
         """One control step from obs [..., 6] (float32). Returns (v_cmd [..., 3], state, spikes [...],
-        rbar [..., neurons]). No clamping here (spikeservo-snn replay does none); SnnController clamps
-        as snn_inference does."""
+        rbar [..., neurons]). No clamping of the observation here (spikeservo-snn replay does none);
+        SnnController clamps as snn_inference does. The command is clipped to model.command_limit_mps
+        as SnnPolicy clips it (limit_command); forward(), the training pass, is not."""
         if state is None:
             state = self.initial_state(obs.shape[:-1])
         x = self._project(obs)
         rbar, spikes, v, i = self._lif(x, state.v, state.i)
         cmd, out = self._leaky(self._readout(rbar), state.output)
+        limit = self.config.command_limit_mps
+        if any(v > 0 for v in limit):
+            bound = torch.tensor([v if v > 0 else math.inf for v in limit], dtype=cmd.dtype, device=cmd.device)
+            cmd = torch.maximum(torch.minimum(cmd, bound), -bound)
         return cmd, SnnState(v, i, out), spikes, rbar
 
     def forward(self, obs: torch.Tensor, state: Optional[SnnState] = None, truncation_steps: int = 0):

@@ -154,6 +154,27 @@ def test_stepping_equals_the_episode_forward_and_reset_starts_over():
     assert np.array_equal(out[0], cmds[1]) and np.array_equal(out[1], cmds[0])
 
 
+def test_a_command_limit_clips_the_flown_step_and_leaves_the_training_forward_alone():
+    torch.manual_seed(3)
+    cfg = st.SnnModelConfig(v_max_mps=(0.5, 0.5, 0.35), command_limit_mps=(0.05, 0.0, 0.02))
+    p = st.SnnPolicy(cfg)
+    with torch.no_grad():
+        p.readout.weight.mul_(30.0)  # drive the readout past the limit
+    obs = check_replay.servo_observations(np.random.default_rng(3), 60)
+    with torch.no_grad():
+        ref = p(torch.from_numpy(obs))["cmd"].numpy()  # training forward: unclipped
+    ctl = st.SnnController(p)  # flies step(), as snn_inference flies SnnPolicy
+    cmds = np.array([ctl(o) for o in obs])
+    want = ref.copy()
+    want[:, 0] = np.clip(ref[:, 0], -0.05, 0.05)
+    want[:, 2] = np.clip(ref[:, 2], -0.02, 0.02)
+    assert np.array_equal(cmds, want.astype(np.float64))
+    assert np.any(np.abs(ref[:, 0]) > 0.05), "the test must drive the command past the limit"
+    assert st.SnnModelConfig.from_metadata(cfg.to_metadata()) == cfg
+    with pytest.raises(ValueError, match="command_limit_mps"):
+        st.SnnModelConfig(command_limit_mps=(0.1, -1.0, 0.0)).validate()
+
+
 def test_truncation_keeps_values_and_cuts_the_gradient():
     torch.manual_seed(1)
     p = st.SnnPolicy()

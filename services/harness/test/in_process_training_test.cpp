@@ -1,5 +1,9 @@
 #include "spikeservo/harness/in_process_training.hpp"
 
+#include "spikeservo/common/initial_pose.hpp"
+#include "spikeservo/harness/in_process_harness.hpp"
+#include "spikeservo/snn_learner/episode_recorder.hpp"
+
 #include "spikeservo/common/config.hpp"
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/snn/safetensors.hpp"
@@ -105,6 +109,57 @@ TEST_F(InProcessTrainingTest, ARunStoppedMidwayAndResumedEqualsAnUninterruptedOn
   const Trained resumed = train(b / "t", 2, true);
   ASSERT_TRUE(resumed.done);
   expect_same(resumed, whole);
+}
+
+// The imitation pair of step k is Features(k) and the expert's Command(k), both made from State(k):
+// no one-step offset hides in the lockstep. Fresh cores fed State(0..n-1) in order reproduce both
+// bit for bit, the recorder files them under k whatever order they arrive in, and the expert's
+// answer to State(k + 1) differs from the label of step k, so an offset would be seen.
+TEST_F(InProcessTrainingTest, TheTrainingPairOfStepKIsTheFeaturesAndTheExpertLabelOfStateK) {
+  InProcessHarness h(world_, configs_.physics, configs_.expert);
+  h.add_camera(configs_.camera);
+  EpisodeRequest r;
+  r.episode_id = 4;
+  r.seed = 77;
+  r.pose = sample_initial_pose(77, world_.task);
+  r.num_steps = 120;
+  r.source = CommandSource::Expert;
+  const EpisodeRecord rec = h.run(r);
+  ASSERT_EQ(rec.status.outcome, EpisodeOutcome::Completed) << rec.status.reason;
+  const std::size_t n = rec.expert.size();
+  ASSERT_EQ(n, 120U);
+  ASSERT_EQ(rec.features.size(), n);
+
+  expert::PidExpert expert(configs_.expert, world_.task.target_W);
+  camera::CameraPipeline camera(world_, configs_.camera);
+  learner::EpisodeRecorder recorder(static_cast<std::uint32_t>(n));
+  recorder.begin(r.episode_id, static_cast<std::uint32_t>(n));
+  for (std::size_t k = n; k-- > 0;) {  // newest first: the recorder files by step, not by arrival
+    ASSERT_TRUE(recorder.add_features(rec.features[k]));
+    ASSERT_TRUE(recorder.add_command(rec.expert[k]));
+  }
+  ASSERT_TRUE(recorder.complete(static_cast<std::uint32_t>(n)));
+  const auto obs = recorder.observations(static_cast<std::uint32_t>(n));
+  const auto labels = recorder.targets(static_cast<std::uint32_t>(n));
+  std::size_t label_moved = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const VehicleState& state = rec.states[k];
+    ASSERT_EQ(state.step, k);
+    const VelocityCommand label = expert.command(state);
+    const FeatureVector features = camera.process(state);
+    EXPECT_EQ(rec.expert[k].step, k);
+    EXPECT_EQ(rec.features[k].step, k);
+    EXPECT_EQ(label.v_W, rec.expert[k].v_W) << "step " << k;
+    EXPECT_EQ(features.o, rec.features[k].o) << "step " << k;
+    const auto col = static_cast<Eigen::Index>(k);
+    for (int j = 0; j < 6; ++j) EXPECT_EQ(obs(j, col), features.o[static_cast<std::size_t>(j)]) << k << "," << j;
+    EXPECT_EQ(labels.col(col), label.v_W.cast<float>()) << "step " << k;
+    if (k + 1 < n) {
+      expert::PidExpert ahead = expert;  // what the label would be were it made from State(k + 1)
+      if ((ahead.command(rec.states[k + 1]).v_W - label.v_W).norm() > 1e-6) ++label_moved;
+    }
+  }
+  EXPECT_GT(label_moved, n / 2) << "the expert's answers to consecutive States must differ for this check to see an offset";
 }
 
 TEST(ClosedLoopConfigsTest, AnOverrideOfAnUnknownServiceOrKeyIsRefusedNamingIt) {

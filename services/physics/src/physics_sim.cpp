@@ -29,7 +29,7 @@ PhysicsSim::PhysicsSim(const WorldConfig& world, const PhysicsConfig& config)
     : world_(world),
       config_(config),
       controller_params_(config.effective_controller(world.gravity_mps2)),
-      bullet_(world, config.vehicle),
+      bullet_(world, config.vehicle, config.board_collides),
       motors_(config.vehicle),
       controller_(controller_params_, config.physics_rate_hz),
       physics_steps_per_control_(config.physics_steps_per_control()),

@@ -35,7 +35,7 @@ struct QuadrotorWorld::Bullet {
   void teardown() {
     if (dynamics) {
       for (btRigidBody* b : {vehicle.get(), board.get(), floor.get()}) {
-        if (b != nullptr) dynamics->removeRigidBody(b);
+        if (b != nullptr && b->isInWorld()) dynamics->removeRigidBody(b);
       }
     }
     vehicle.reset();
@@ -52,8 +52,8 @@ struct QuadrotorWorld::Bullet {
   ~Bullet() { teardown(); }
 };
 
-QuadrotorWorld::QuadrotorWorld(const WorldConfig& world, const VehicleParams& vehicle)
-    : world_(world), vehicle_(vehicle), bt_(std::make_unique<Bullet>()) {
+QuadrotorWorld::QuadrotorWorld(const WorldConfig& world, const VehicleParams& vehicle, bool board_collides)
+    : world_(world), vehicle_(vehicle), board_collides_(board_collides), bt_(std::make_unique<Bullet>()) {
   const MarkerConfig& m = world.marker;
   const double half_side = m.board_side_m() / 2.0;
   // Board box: local x = through the board, y/z = along its face. The printed face is at
@@ -106,7 +106,7 @@ void QuadrotorWorld::reset(const InitialPose& pose) {
   b.vehicle->setActivationState(DISABLE_DEACTIVATION);  // a hovering body must never fall asleep
 
   b.dynamics->addRigidBody(b.floor.get());
-  b.dynamics->addRigidBody(b.board.get());
+  if (board_collides_) b.dynamics->addRigidBody(b.board.get());
   b.dynamics->addRigidBody(b.vehicle.get());
   contact_ = Contact::None;
   read_body();

@@ -106,6 +106,17 @@ TEST_F(PhysicsSimTest, FlyingIntoTheBoardIsACrash) {
   EXPECT_NEAR(st.final_p_W.x(), world_.marker.center_W.x() - cfg_.vehicle.collision_radius_m, 0.02);
 }
 
+TEST_F(PhysicsSimTest, ABoardThatDoesNotCollideLetsTheVehicleFlyThroughIt) {
+  cfg_.board_collides = false;
+  PhysicsSim sim(world_, cfg_);
+  sim.start(request({1.6, 0, 0.8}, 100));
+  fly(sim, Eigen::Vector3d(0.35, 0, 0), [](const VehicleState&) {});
+  const EpisodeStatus st = sim.finish_status();
+  EXPECT_EQ(st.outcome, EpisodeOutcome::Completed) << st.reason;
+  EXPECT_EQ(st.steps_completed, 100U);
+  EXPECT_GT(st.final_p_W.x(), world_.marker.center_W.x() + 0.3);  // 4 s at up to 0.35 m/s from 1.6 m
+}
+
 TEST_F(PhysicsSimTest, MotorsOffWatchdogDropsTheVehicleOntoTheFloor) {
   cfg_.lockstep.motors_off_after_s = 0.1;
   PhysicsSim sim(world_, cfg_);

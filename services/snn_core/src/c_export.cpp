@@ -200,8 +200,10 @@ CModule render_c_module(const SnnModelConfig& model, const SnnParams<float>& par
   const auto decay = static_cast<float>(model.output_decay);
   const bool leaky = decay != 0.0F;
   const Eigen::Vector3f v_max = model.v_max_mps.cast<float>();
+  const Eigen::Vector3f command_limit = model.command_limit_mps.cast<float>();
+  const bool limited = (command_limit.array() > 0.0F).any();
 
-  const std::map<std::string, bool> flags{{"leaky", leaky}};
+  const std::map<std::string, bool> flags{{"leaky", leaky}, {"limited", limited}};
   std::map<std::string, std::string> vars{
       {"prefix", std::string(prefix)},
       {"PREFIX", upper(prefix)},
@@ -221,6 +223,7 @@ CModule render_c_module(const SnnModelConfig& model, const SnnParams<float>& par
       {"v_reset", c_float(lif.v_reset)},
       {"layer_norm_eps", c_float(static_cast<float>(model.layer_norm_eps))},
       {"v_max", c_initialiser(std::span<const float>(v_max.data(), 3))},
+      {"command_limit", c_initialiser(std::span<const float>(command_limit.data(), 3))},
       {"obs_lo", c_initialiser(kObservationLo)},
       {"obs_hi", c_initialiser(kObservationHi)},
       {"output_decay", c_float(decay)},

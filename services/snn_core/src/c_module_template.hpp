@@ -87,6 +87,9 @@ static const float {{prefix}}_ln_eps = {{layer_norm_eps}};
 static const float {{prefix}}_v_max[3] = {{v_max}}; /* m/s */
 static const float {{prefix}}_obs_lo[6] = {{obs_lo}};
 static const float {{prefix}}_obs_hi[6] = {{obs_hi}};
+{{#limited}}
+static const float {{prefix}}_cmd_limit[3] = {{command_limit}}; /* m/s, the flown command's clip; 0: none */
+{{/limited}}
 {{#leaky}}
 static const float {{prefix}}_out_decay = {{output_decay}}; /* d of y = d y' + (1 - d) x */
 static const float {{prefix}}_out_keep = {{output_keep}};   /* 1 - d, rounded in float */
@@ -278,6 +281,12 @@ uint32_t {{prefix}}_step({{prefix}}_state* state, const float obs[6], float cmd[
       state->output[j][k] = t;
     }
 {{/leaky}}
+{{#limited}}
+    if ({{prefix}}_cmd_limit[j] > 0.0f) {
+      if (t > {{prefix}}_cmd_limit[j]) t = {{prefix}}_cmd_limit[j];
+      if (t < -{{prefix}}_cmd_limit[j]) t = -{{prefix}}_cmd_limit[j];
+    }
+{{/limited}}
     cmd[j] = t;
   }
   return spikes;

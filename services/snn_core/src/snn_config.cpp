@@ -24,6 +24,7 @@ void SnnModelConfig::validate(const config::Checker& at) const {
   at.all_positive("v_max_mps", v_max_mps);
   at.in_range("output_decay", output_decay, 0.0, 0.999);
   at.in_range("output_stages", output_stages, 1, kMaxOutputStages);
+  at.all_non_negative("command_limit_mps", command_limit_mps);
 }
 
 void SnnLossConfig::validate(const config::Checker& at) const {

@@ -13,7 +13,8 @@ SnnModel<S>::SnnModel(const SnnModelConfig& config, SnnParams<S> params)
       lif_(LifConstants<S>::from(config)),
       v_max_(config.v_max_mps.cast<S>()),
       eps_(static_cast<S>(config.layer_norm_eps)),
-      output_decay_(static_cast<S>(config.output_decay)) {
+      output_decay_(static_cast<S>(config.output_decay)),
+      command_limit_(config.command_limit_mps.cast<S>()) {
   config_.validate(config::Checker("model"));
   if (!params_.matches(config_)) throw std::invalid_argument("SNN parameters do not have the shapes the model config gives");
   if (!params_.all_finite()) throw std::invalid_argument("SNN parameters hold a non-finite value");
@@ -75,6 +76,7 @@ SnnStep<S> SnnPolicy<S>::step(const ObsVec<S>& o) {
   S tanh_u[kCmdDim], raw[kCmdDim];
   detail::readout(p.readout_weight, p.readout_bias.data(), m.v_max_mps(), rbar_.data(), tanh_u, raw);
   detail::leaky_output(m.output_decay(), m.output_stages(), raw, state_.output, out.v_cmd_mps.data());
+  detail::limit_command(m.command_limit_mps(), out.v_cmd_mps.data());
   out.spikes = static_cast<std::uint32_t>(spikes);
   out.rate = spikes / static_cast<S>(static_cast<double>(n) * m.lif().steps);
   return out;

@@ -64,6 +64,7 @@ struct Comparison {
   std::uint64_t spikes = 0;
   std::size_t spike_mismatches = 0;
   double max_command_diff_mps = 0;
+  std::size_t at_limit = 0;  // module commands exactly at a non-zero model.command_limit_mps
 };
 
 // Runs SnnPolicy (fed the camera's clamp, as snn_inference does) and the module side by side.
@@ -83,9 +84,11 @@ Comparison compare(const char* weights, Reset reset, Step step) {
       ADD_FAILURE() << "step " << c.steps << ": " << spikes << " spikes, SnnPolicy " << want.spikes;
       ++c.spike_mismatches;
     }
+    const auto& limit = policy.model().command_limit_mps();
     for (int j = 0; j < kCmdDim; ++j) {
       const double d = std::abs(static_cast<double>(cmd[j]) - static_cast<double>(want.v_cmd_mps(j)));
       c.max_command_diff_mps = std::max(c.max_command_diff_mps, d);
+      if (limit[j] > 0.0F && std::abs(cmd[j]) == limit[j]) ++c.at_limit;
     }
     c.spikes += spikes;
     ++c.steps;
@@ -135,6 +138,7 @@ TEST(ExportedCModule, ThePapersMemorylessReadoutMatchesSnnPolicy) {
 TEST(ExportedCModule, TwoLeakyStagesAtOddSizesWithANonZeroLeakAndANegativeResetMatchSnnPolicy) {
   const Comparison c = compare<two_stages_state>(SNN_TWO_STAGES_WEIGHTS, two_stages_reset, two_stages_step);
   EXPECT_EQ(c.spike_mismatches, 0U);
+  EXPECT_GT(c.at_limit, 0U) << "the command limit (two_stages.yaml) must clip some steps";
   EXPECT_GT(c.spikes, 0U);
   EXPECT_LE(c.max_command_diff_mps, kCommandTolerance_mps);
 }

@@ -125,6 +125,31 @@ TEST(SnnCheckpoint, RoundTripIsBitExact) {
   EXPECT_FALSE(first_difference(w2.model, other).has_value());
 }
 
+// A command limit travels with the weights; without one (the default) the file is written as
+// before the option existed, byte for byte, so older files and today's unclipped ones are alike.
+TEST(SnnCheckpoint, ACommandLimitRoundTripsAndNoLimitIsWrittenAsAFileWithoutTheKey) {
+  SnnModelConfig limited = kModel;
+  limited.v_max_mps = {0.5, 0.5, 0.35};
+  limited.command_limit_mps = {0.35, 0.35, 0.25};
+  const auto p = SnnParams<float>::pytorch_default(limited, 8);
+  const Bytes file = encode_weights(limited, p);
+  const SnnWeights w = decode_weights(file);
+  EXPECT_EQ(w.model.command_limit_mps, limited.command_limit_mps);
+  EXPECT_FALSE(first_difference(w.model, limited).has_value());
+  EXPECT_TRUE(split(file).header["__metadata__"].contains("model.command_limit_mps"));
+  const Parts plain = split(encode_weights(kModel, p));
+  EXPECT_FALSE(plain.header["__metadata__"].contains("model.command_limit_mps"));
+  EXPECT_EQ(decode_weights(join(plain)).model.command_limit_mps, Eigen::Vector3d::Zero());
+  SnnModelConfig clipped_only = kModel;
+  clipped_only.command_limit_mps = limited.command_limit_mps;
+  try {
+    (void)decode_weights(join(plain), "plain.safetensors", &clipped_only);
+    FAIL() << "weights trained without the clip must not fly on a clipped model unnoticed";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("command_limit_mps"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SnnCheckpoint, ReadsAFileWithoutMetadataInAnyTensorOrder) {
   // What torch + safetensors.torch.save_file(state_dict) produces: no __metadata__, tensors laid
   // out in its own order.

@@ -245,6 +245,29 @@ TEST(SnnGradient, LeakyOutputAndPerStepRatePenaltyMatchFiniteDifferencesAcrossCu
   }
 }
 
+// The command limit clips only the flown command (docs/snn.md, "Command limit"): the training pass
+// fits the unclipped one, so with a limit far inside the readout's range the loss and every
+// gradient are those of the model without it, bit for bit, and the finite-difference check of the
+// leaky output above covers it.
+TEST(SnnGradient, ACommandLimitLeavesTheTrainingLossAndGradientUnchanged) {
+  SnnModelConfig m = small_model();
+  m.output_decay = 0.8;
+  m.v_max_mps = Eigen::Vector3d(0.5, 0.5, 0.35);
+  Problem pb = draw_clear_problem(m, 20, 45, 0.5, 1e-4);
+  SnnModelConfig limited = pb.model;
+  limited.command_limit_mps = Eigen::Vector3d(0.01, 0.01, 0.01);
+  SnnBptt<double> a(pb.model, pb.training), b(limited, pb.training);
+  a.forward(pb.params, pb.obs);
+  b.forward(pb.params, pb.obs);
+  ASSERT_GT(a.commands().cwiseAbs().maxCoeff(), 0.01) << "the commands must reach beyond the limit";
+  SnnParams<double> ga, gb;
+  const auto la = a.backward(pb.targets, ga);
+  const auto lb = b.backward(pb.targets, gb);
+  EXPECT_EQ(la.total, lb.total);
+  EXPECT_TRUE(ga == gb);
+  EXPECT_EQ(a.commands(), b.commands());
+}
+
 TEST(SnnGradient, PaperSizedModelMatchesFiniteDifferencesOnSampledEntries) {
   const Problem pb = make_problem(SnnModelConfig{}, 20, 45, 3, SpikeForward::Smooth, 0.5);
   const CheckStats st = check_gradient(pb, true, 16, 3);

@@ -141,6 +141,38 @@ TEST(SnnPolicy, LeakyOutputIsAFirstOrderFilterOfThePapersReadout) {
   EXPECT_TRUE(leaky.state().output.isZero(0));
 }
 
+// A readout bound above the expert's limit with the command clipped to it: the flown command is
+// the unclipped one clamped per axis, and the filter runs on unclipped values, so the two policies
+// never drift apart. An axis whose limit is 0 is not clipped.
+TEST(SnnPolicy, ACommandLimitClipsOnlyTheFlownCommandAndLeavesTheFilterStateAlone) {
+  SnnModelConfig wide;
+  wide.v_max_mps = Eigen::Vector3d(0.5, 0.5, 0.35);
+  SnnModelConfig limited = wide;
+  limited.command_limit_mps = Eigen::Vector3d(0.35, 0.0, 0.25);
+  auto params = SnnParams<float>::pytorch_default(wide, 21);
+  params.readout_weight *= 30.0F;  // drive the readout past the limit
+  SnnPolicy<float> free_policy(std::make_shared<const SnnModel<float>>(wide, params));
+  SnnPolicy<float> clipped(std::make_shared<const SnnModel<float>>(limited, params));
+  Rng rng(21);
+  const auto obs = random_obs<float>(rng, 200, -2.0, 2.0);
+  int beyond = 0;
+  for (Eigen::Index t = 0; t < obs.cols(); ++t) {
+    const auto a = free_policy.step(obs.col(t));
+    const auto b = clipped.step(obs.col(t));
+    ASSERT_EQ(a.spikes, b.spikes);
+    ASSERT_EQ(b.v_cmd_mps[0], std::clamp(a.v_cmd_mps[0], -0.35F, 0.35F)) << "step " << t;
+    ASSERT_EQ(b.v_cmd_mps[1], a.v_cmd_mps[1]) << "limit 0: not clipped";
+    ASSERT_EQ(b.v_cmd_mps[2], std::clamp(a.v_cmd_mps[2], -0.25F, 0.25F)) << "step " << t;
+    ASSERT_TRUE(b.v_cmd_mps.cwiseAbs().maxCoeff() <= 0.5F);
+    ASSERT_EQ(free_policy.state().output, clipped.state().output);
+    beyond += std::abs(a.v_cmd_mps[0]) > 0.35F ? 1 : 0;
+  }
+  EXPECT_GT(beyond, 20) << "the test must drive the command past the limit";
+  EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {command_limit_mps: [0.35, -1, 0]}"), "snn.yaml"),
+               config::ConfigError);
+  EXPECT_EQ(SnnModelConfig{}.command_limit_mps, Eigen::Vector3d::Zero()) << "the paper's: no clip but v_max";
+}
+
 TEST(SnnPolicy, TwoLeakyStagesAreTwoFiltersInSeriesAndSmoothMoreThanOne) {
   const SnnModelConfig paper = with_leaky_output(SnnModelConfig{}, 0.0);
   SnnModelConfig two = with_leaky_output(paper, 0.7);

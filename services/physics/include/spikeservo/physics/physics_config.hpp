@@ -77,6 +77,9 @@ struct PhysicsConfig {
   // for the real vehicle; with the vz loop's ki = 15, a base 1750 PWM short of hover costs an
   // 11.7 cm altitude sag before the integrator catches up (docs/physics.md).
   bool trim_thrust_base_to_hover = true;
+  // false: the marker board is only a picture, with nothing to collide with, as the seed paper's
+  // "floating" marker may be. For the counterfactual of docs/results.md; a real board is solid.
+  bool board_collides = true;
   LockstepConfig lockstep;
   RealtimeConfig realtime;
   CommandLimits command_limits;
@@ -90,6 +93,7 @@ struct PhysicsConfig {
     v("control_period_s", control_period_s);
     v("max_steps", max_steps);
     v("trim_thrust_base_to_hover", trim_thrust_base_to_hover);
+    v("board_collides", board_collides);
     v("lockstep", lockstep);
     v("realtime", realtime);
     v("command_limits", command_limits);

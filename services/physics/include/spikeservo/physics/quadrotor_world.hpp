@@ -18,7 +18,9 @@ enum class Contact : std::uint8_t { None = 0, Floor = 1, Board = 2 };
 
 class QuadrotorWorld {
  public:
-  QuadrotorWorld(const WorldConfig& world, const VehicleParams& vehicle);
+  // board_collides = false leaves the board out of the dynamics: it is then only a picture the
+  // camera sees, as a marker floating in the air would be.
+  QuadrotorWorld(const WorldConfig& world, const VehicleParams& vehicle, bool board_collides = true);
   ~QuadrotorWorld();
   QuadrotorWorld(const QuadrotorWorld&) = delete;
   QuadrotorWorld& operator=(const QuadrotorWorld&) = delete;
@@ -40,6 +42,7 @@ class QuadrotorWorld {
 
   const WorldConfig& world_;
   const VehicleParams& vehicle_;
+  bool board_collides_;
   std::unique_ptr<Bullet> bt_;
   BodyState body_;
   Contact contact_ = Contact::None;

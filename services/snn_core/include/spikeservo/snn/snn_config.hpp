@@ -39,6 +39,11 @@ struct SnnModelConfig {
   // needs (docs/snn.md, "Leaky output").
   double output_decay = 0.8;  // this project; 50-pose comparison of 0.8 / 0.9 / 0.95 / 2 x 0.667 / 2 x 0.8 in docs/results.md
   int output_stages = 1;
+  // The flown command is clipped to +-command_limit_mps per axis after the leaky output; 0 on an
+  // axis: no clip (the readout bound v_max is the only one, as in the paper). With v_max above the
+  // expert's limit, the labels at that limit are no longer deep in tanh's saturation while the
+  // command still never exceeds it. Training fits the unclipped command (docs/snn.md).
+  Eigen::Vector3d command_limit_mps{0.0, 0.0, 0.0};
 
   template <class V>
   void visit(V& v) {
@@ -56,6 +61,7 @@ struct SnnModelConfig {
     v("v_max_mps", v_max_mps);
     v("output_decay", output_decay);
     v("output_stages", output_stages);
+    v("command_limit_mps", command_limit_mps);
   }
   void validate(const config::Checker& at) const;
 };

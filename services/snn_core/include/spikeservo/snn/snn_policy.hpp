@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 
@@ -34,6 +35,7 @@ class SnnModel {
   [[nodiscard]] S layer_norm_eps() const { return eps_; }
   [[nodiscard]] S output_decay() const { return output_decay_; }
   [[nodiscard]] int output_stages() const { return config_.output_stages; }
+  [[nodiscard]] const CmdVec<S>& command_limit_mps() const { return command_limit_; }
 
  private:
   SnnModelConfig config_;
@@ -42,11 +44,12 @@ class SnnModel {
   CmdVec<S> v_max_;
   S eps_;
   S output_decay_;
+  CmdVec<S> command_limit_;
 };
 
 template <class S>
 struct SnnStep {
-  CmdVec<S> v_cmd_mps = CmdVec<S>::Zero();  // [vx, vy, vz], |v_j| <= v_max_j
+  CmdVec<S> v_cmd_mps = CmdVec<S>::Zero();  // [vx, vy, vz], |v_j| <= v_max_j and <= command_limit_j (if > 0)
   std::uint32_t spikes = 0;                  // hidden spikes in this control step (all T internal steps)
   S rate = 0;                                // spikes / (T * neurons), in [0, 1]
 };
@@ -73,6 +76,14 @@ void leaky_output(S decay, int stages, const S* raw, Eigen::Matrix<S, kCmdDim, k
       for (int k = 0; k < stages; ++k) x = state(j, k) = decay * state(j, k) + (S(1) - decay) * x;
     }
     out[j] = x;
+  }
+}
+
+// The flown command clipped to +-limit_j on each axis whose limit is > 0 (model.command_limit_mps).
+template <class S>
+void limit_command(const CmdVec<S>& limit, S* cmd) {
+  for (int j = 0; j < kCmdDim; ++j) {
+    if (limit[j] > S(0)) cmd[j] = std::clamp(cmd[j], -limit[j], limit[j]);
   }
 }
 }  // namespace detail
