@@ -56,7 +56,8 @@ while [ $# -gt 0 ]; do
 done
 source "$here/lib.sh"
 [[ "$seed" =~ ^[0-9]+$ ]] || die "--seed takes a whole number, not '$seed'"
-[[ "$seeds" =~ ^[0-9]+$ ]] && [ "$seeds" -ge 1 ] || die "--seeds takes a whole number >= 1, not '$seeds'"
+[[ "$seeds" =~ ^[0-9]+$ ]] && [ "$((10#$seeds))" -ge 1 ] || die "--seeds takes a whole number >= 1, not '$seeds'"
+seed=$((10#$seed)) seeds=$((10#$seeds))  # decimal, whatever leading zeros it was given
 [ -n "$dir" ] || dir=$root/run/main-$(date +%Y%m%d-%H%M%S)
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd)

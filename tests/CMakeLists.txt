@@ -27,7 +27,7 @@ spikeservo_unit_test(snn_services_test
   SOURCES snn_services_test.cpp
   DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters spikeservo_snn_core nlohmann_json::nlohmann_json
   LABELS multiprocess
-  TIMEOUT 300)
+  TIMEOUT 480)  # above the longest case's own limit (the paper recipe's two smoke seeds, 360 s)
 add_dependencies(snn_services_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert spikeservo_camera
                  spikeservo_snn_inference spikeservo_snn_learner)
 
@@ -71,7 +71,7 @@ spikeservo_unit_test(sweep_test
   SOURCES sweep_test.cpp
   DEPS spikeservo_test_support nlohmann_json::nlohmann_json
   LABELS multiprocess
-  TIMEOUT 300)
+  TIMEOUT 480)  # above the sum of its commands' own limits
 add_dependencies(sweep_test spikeservo)
 
 # deploy/report's evidence and seed-spread scripts on made-up evaluations (pytest, Debian's

@@ -30,7 +30,7 @@ TEST(SweepTest, RecipesAgainstSeedsMakeOneTableAFailingRecipeIsReportedNotAverag
     std::ofstream r(dir / "recipes.txt");
     r << "# two recipes that train, one that cannot\n"
          "main\n"
-         "short_memory  model:output_decay=0.5 physics:board_collides=false  # model: learner and snn_inference alike\n"
+         "short_memory  model:output_decay=0.5 physics:board_collides=false expert:kp=[1,1,1.5]  # model: learner and snn_inference alike\n"
          "broken  camera:no_such_key=1   # a service key reaches that service's config, which refuses it\n";
   }
   const std::string sweep = "bash " + shell_quote((ServiceSet::source_dir() / "deploy" / "sweep.sh").string()) +
@@ -57,6 +57,9 @@ TEST(SweepTest, RecipesAgainstSeedsMakeOneTableAFailingRecipeIsReportedNotAverag
   EXPECT_THAT(table, HasSubstr("| main | 2 of 2 |"));
   EXPECT_THAT(table, HasSubstr("| broken | 0 of 2 |"));
   EXPECT_THAT(table, HasSubstr("not averaged: seed 1: failed: training"));
+  // A service override reaches the evaluation too: the expert flies the same pose differently.
+  EXPECT_NE(read_text(dir / "out" / "main" / "seed1" / "eval" / "runs" / "pose000_expert.csv"),
+            read_text(dir / "out" / "short_memory" / "seed1" / "eval" / "runs" / "pose000_expert.csv"));
   // The two seeds' runs are the trainings the CLI gives for them (deterministic).
   EXPECT_NE(read_text(dir / "out" / "main" / "seed1" / "eval" / "runs" / "pose000_snn.csv"),
             read_text(dir / "out" / "main" / "seed2" / "eval" / "runs" / "pose000_snn.csv"));

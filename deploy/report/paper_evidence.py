@@ -73,15 +73,19 @@ class Evaluation:
         self.label, self.path = label, path
         self.summary = json.load(open(path / "summary.json"))
         self.runs = {"expert": [], "snn": []}
+        self.empty = 0
         for r in self.summary["runs"]:
             run = report.load_run(path / "runs" / f"pose{r['pose']:03d}_{r['controller']}.csv")
+            if len(run["step"]) == 0:
+                self.empty += 1  # a run that recorded no step (e.g. aborted): nothing to measure
+                continue
             run["outcome"] = r["outcome"]
             run["success"] = r["success"]
             self.runs[r["controller"]].append(run)
 
     def steps(self, controller, geo):
         """Every recorded step of the controller's runs (the CSVs hold no terminal State), as arrays."""
-        runs = [r for r in self.runs[controller] if len(r["step"]) > 0]
+        runs = self.runs[controller]
         cat = {k: np.concatenate([r[k] for r in runs]) for k in
                ["px", "py", "pz", "snn_vx", "expert_vx"] + FEATURES}
         p = np.stack([cat["px"], cat["py"], cat["pz"]], axis=1)
@@ -152,7 +156,7 @@ def observation_by_distance(evals, geo):
 def open_loop(evals, geo):
     rows = []
     for e in evals:
-        runs = [r for r in e.runs["expert"] if len(r["step"]) > 0]
+        runs = e.runs["expert"]
         if not runs or np.all(np.isnan(np.concatenate([r["snn_vx"] for r in runs]))):
             continue
         cat = {k: np.concatenate([r[k] for r in runs]) for k in
@@ -206,7 +210,7 @@ def training_distribution(evals, geo):
             within.append(np.cumsum(inside))  # within[k - 1] = steps inside among the first k
         within = np.mean(within, axis=0)
         near = sum(within[L - 1] for L in lengths)
-        short = sum(1 for L in lengths if within[L - 1] < 1)
+        short = sum(1 for L in lengths if within[L - 1] < 1)  # on average under one step inside
         cells = [f"< {100 * radius:g} cm", f"{near:,.0f} of {total:,}", pct(near / total),
                  f"{short} of {geo.episodes}"]
         for e in evals:
@@ -216,7 +220,7 @@ def training_distribution(evals, geo):
                     cells.append(pct(np.mean(st["d"] < radius)))
         rows.append(cells)
     head = ["radius", "training samples inside (expert flies every episode)", "share of training samples",
-            "episodes ending before the expert arrives"]
+            "episodes with on average under one step inside"]
     for e in evals:
         for controller in ("expert", "snn"):
             if e.runs[controller]:
@@ -232,11 +236,13 @@ def lost_in_training(logs):
     for label, path in logs:
         lines = [json.loads(line) for line in open(path) if line.strip()]
         trained = [x for x in lines if x.get("trained")]
-        steps = sum(x["num_steps"] for x in trained)
+        # the learner trains on the steps that flew (a crashed episode's too), and the lost fraction is of those
+        steps = sum(x["steps_completed"] for x in trained)
         expert = [x for x in trained if x.get("snn_steps", 0) == 0]
         snn = [x for x in trained if x.get("snn_steps", 0) > 0]
-        lost = lambda xs: sum(x["marker_lost_fraction"] * x["num_steps"] for x in xs)  # noqa: E731
-        rows.append([label, len(trained), f"{steps:,}", f"{lost(trained):,.0f} ({pct(lost(trained) / steps)})",
+        lost = lambda xs: sum(x["marker_lost_fraction"] * x["steps_completed"] for x in xs)  # noqa: E731
+        share = f" ({pct(lost(trained) / steps)})" if steps > 0 else ""
+        rows.append([label, len(trained), f"{steps:,}", f"{lost(trained):,.0f}{share}",
                      f"{len(expert)}: {lost(expert):,.0f}", f"{len(snn)}: {lost(snn):,.0f}"])
     return table(["training run", "episodes trained", "samples", "samples with the marker lost",
                   "expert-flown episodes: lost samples", "SNN-flown episodes (DAgger): lost samples"], rows)
@@ -265,6 +271,8 @@ def figures(evals, geo, out):
     report.save(fig, out, "paper_evidence_observation")
 
     snn_evals = [e for e in evals if e.runs["snn"]]
+    if not snn_evals:
+        return
     fig, axes = plt.subplots(len(snn_evals), 1, figsize=(11, 2.6 * len(snn_evals)), squeeze=False)
     for a, e in zip(axes[:, 0], snn_evals):
         for r in e.runs["snn"]:
@@ -308,7 +316,9 @@ def main():
     geo = Geometry(a.config)
     out = a.out or evals[0].path
     out.mkdir(parents=True, exist_ok=True)
+    skipped = sum(e.empty for e in evals)
     md = ["# Evidence: why a recipe stops at p*, or does not\n",
+          *([f"({skipped} runs recorded no step and are left out.)\n"] if skipped else []),
           f"p* = {geo.target.tolist()} m; the board's face at x = {geo.board_face_x} m, which the vehicle touches "
           f"at x = {geo.contact_x:.3f} m.\n",
           "## 1. How the runs end\n", outcomes(evals, geo),

@@ -51,7 +51,7 @@ def parse(args):
             recipes[-1][0] = arg
         else:
             seed, sep, path = arg.partition("=")
-            if not sep or not seed.isdigit():
+            if not sep or not seed.isdigit() or not path:
                 sys.exit(f"seed_spread.py: '{arg}' is not SEED=RUN_DIR")
             recipes[-1][1].append((int(seed), pathlib.Path(path)))
     for n, runs in recipes:

@@ -133,8 +133,9 @@ class SnnModelConfig:
         need(len(self.v_max_mps) == 3 and all(v > 0 for v in self.v_max_mps), "v_max_mps", "must be 3 positive values")
         need(0.0 <= self.output_decay <= 0.999, "output_decay", "must be in [0, 0.999]")
         need(1 <= self.output_stages <= MAX_OUTPUT_STAGES, "output_stages", f"must be in [1, {MAX_OUTPUT_STAGES}]")
-        need(len(self.command_limit_mps) == 3 and all(v >= 0 for v in self.command_limit_mps), "command_limit_mps",
-             "must be 3 non-negative values")
+        need(len(self.command_limit_mps) == 3 and all(0 <= v < math.inf for v in self.command_limit_mps),
+             "command_limit_mps", "must be 3 finite non-negative values (0: no clip)")
+        need(all(math.isfinite(v) for v in self.v_max_mps), "v_max_mps", "must be finite")
 
     def to_metadata(self) -> Dict[str, str]:
         """`model.<key>` strings as the C++ writes them ("model.v_th": "0.3")."""

@@ -44,9 +44,11 @@ def test_paper_evidence_counts_board_contacts_lost_steps_and_the_lost_marker_com
         ("snn", "crashed", False, run_in, [True] * 5 + [False] * 5, [0.2] * n, [0.1] * 5 + [-0.1] * 5),
     ])
     log = tmp_path / "train_log.jsonl"
-    log.write_text(json.dumps({"trained": True, "num_steps": 100, "marker_lost_fraction": 0.0, "snn_steps": 0}) + "\n" +
-                   json.dumps({"trained": True, "num_steps": 100, "marker_lost_fraction": 0.25, "snn_steps": 40}) + "\n" +
-                   json.dumps({"trained": False, "num_steps": 100, "marker_lost_fraction": 1.0, "snn_steps": 0}) + "\n")
+    def episode(trained, completed, lost, snn_steps):  # a train_log.jsonl line: 100 steps planned
+        return json.dumps({"trained": trained, "num_steps": 100, "steps_completed": completed,
+                           "marker_lost_fraction": lost, "snn_steps": snn_steps}) + "\n"
+    # the SNN-flown episode crashed after 80 steps: its samples are the 80 that flew
+    log.write_text(episode(True, 100, 0.0, 0) + episode(True, 80, 0.25, 40) + episode(False, 100, 1.0, 0))
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, str(REPORT / "paper_evidence.py"), "--eval", f"made up={ev}",
                         "--train-log", f"run={log}", "--config", str(CONFIG), "--out", str(out)],
@@ -64,8 +66,22 @@ def test_paper_evidence_counts_board_contacts_lost_steps_and_the_lost_marker_com
     assert len(lost_rows) == 1
     cells = [c.strip() for c in lost_rows[0].split("|")]
     assert cells[5:8] == ["+0.200", "-0.100", "+0.300"]
-    # 5: lost samples only from trained episodes: 25 of 200, all in the SNN-flown one
-    assert "| run | 2 | 200 | 25 (12.5 %) | 1: 0 | 1: 25 |" in md
+    # 5: lost samples only from trained episodes, of the steps that flew: 20 of 180, all in the SNN-flown one
+    assert "| run | 2 | 180 | 20 (11.1 %) | 1: 0 | 1: 20 |" in md
+
+
+def test_paper_evidence_leaves_out_a_run_that_recorded_no_step(tmp_path):
+    n = 10
+    ev = make_eval(tmp_path / "ev", [
+        ("expert", "completed", True, [TARGET[0]] * n, [True] * n, [0.0] * n, [0.0] * n),
+        ("snn", "aborted", False, [], [], [], []),
+    ])
+    r = subprocess.run([sys.executable, str(REPORT / "paper_evidence.py"), "--eval", f"e={ev}", "--config", str(CONFIG),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    md = (tmp_path / "out" / "paper_evidence.md").read_text()
+    assert "(1 runs recorded no step and are left out.)" in md
+    assert "| e | snn |" not in md
 
 
 def test_paper_evidence_refuses_a_directory_that_is_not_an_evaluation(tmp_path):

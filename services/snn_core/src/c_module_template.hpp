@@ -56,7 +56,7 @@ void {{prefix}}_reset({{prefix}}_state* state);
 
 /* One control step from the camera's observation obs = [q, dx, dy, s, gx, gy]. A non-finite
  * component is taken as 0; q and s are clamped to [0, 1], dx, dy, gx and gy to [-1, 1]. Writes the
- * velocity command [vx, vy, vz] (m/s, |cmd[j]| <= v_max[j]) and returns the hidden layer's spikes
+ * velocity command [vx, vy, vz] (m/s, |cmd[j]| <= v_max[j], and <= the command limit where one is set) and returns the hidden layer's spikes
  * in this control step (0 .. NEURONS * INTERNAL_STEPS). */
 uint32_t {{prefix}}_step({{prefix}}_state* state, const float obs[6], float cmd[3]);
 

@@ -25,6 +25,8 @@ void SnnModelConfig::validate(const config::Checker& at) const {
   at.in_range("output_decay", output_decay, 0.0, 0.999);
   at.in_range("output_stages", output_stages, 1, kMaxOutputStages);
   at.all_non_negative("command_limit_mps", command_limit_mps);
+  at.require(command_limit_mps.allFinite(), "command_limit_mps", "must be finite (0: no clip)");
+  at.require(v_max_mps.allFinite(), "v_max_mps", "must be finite");
 }
 
 void SnnLossConfig::validate(const config::Checker& at) const {
