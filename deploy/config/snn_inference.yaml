@@ -29,9 +29,13 @@ model:
   v_leak: 0.0
   v_reset: 0.0
   surrogate_alpha: 100.0
-  v_max_mps: [0.35, 0.35, 0.25]   # readout bound (paper 2.1, eq. 7)
+  # The main job's recipe (docs/results.md, "Levers"); learner and snn_inference must agree.
+  # Readout bound above the expert's limit (paper 2.1, eq. 7: [0.35, 0.35, 0.25]), with the flown
+  # command clipped to that limit (docs/snn.md, "Command limit").
+  v_max_mps: [0.5, 0.5, 0.35]
+  command_limit_mps: [0.35, 0.35, 0.25]
   # Leaky output: output_stages low-passes y_t = d y_(t-1) + (1 - d) x_t per control step after the
-  # readout. The paper's readout is memoryless (output_decay 0); 0.8 averages the T = 8
-  # spike-count noise over ~5 steps (docs/snn.md, docs/results.md). Learner and snn_inference must agree.
-  output_decay: 0.8
-  output_stages: 1
+  # readout. The paper's readout is memoryless (output_decay 0); three stages of 0.75 (lag 9 steps)
+  # average the T = 8 spike-count noise (docs/snn.md, "Leaky output").
+  output_decay: 0.75
+  output_stages: 3

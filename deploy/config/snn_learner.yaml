@@ -32,12 +32,16 @@ snn:
     v_leak: 0
     v_reset: 0
     surrogate_alpha: 100
-    v_max_mps: [0.35, 0.35, 0.25]
+    # The main job's recipe (docs/results.md, "Levers"); learner and snn_inference must agree.
+    # Readout bound above the expert's limit (paper 2.1, eq. 7: [0.35, 0.35, 0.25]), with the flown
+    # command clipped to that limit (docs/snn.md, "Command limit").
+    v_max_mps: [0.5, 0.5, 0.35]
+    command_limit_mps: [0.35, 0.35, 0.25]
     # Leaky output: output_stages low-passes y_t = d y_(t-1) + (1 - d) x_t per control step after the
-    # readout. The paper's readout is memoryless (output_decay 0); 0.8 averages the T = 8
-    # spike-count noise over ~5 steps (docs/snn.md, docs/results.md). Learner and snn_inference must agree.
-    output_decay: 0.8
-    output_stages: 1
+    # readout. The paper's readout is memoryless (output_decay 0); three stages of 0.75 (lag 9 steps)
+    # average the T = 8 spike-count noise (docs/snn.md, "Leaky output").
+    output_decay: 0.75
+    output_stages: 3
   training:
     truncation_steps: 20
     loss:
@@ -51,7 +55,7 @@ snn:
       jerk_weight: 2        # paper: 0.02; the main job's recipe (docs/results.md)
       rate_weight: 1        # paper: 0.01; the main job's recipe
     optimiser:
-      lr: 1.0e-4
+      lr: 1.0e-3            # paper: 1e-4; the main job's recipe (docs/results.md, "Levers")
       beta1: 0.9
       beta2: 0.999
       eps: 1.0e-8

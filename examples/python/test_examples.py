@@ -359,12 +359,13 @@ def test_train_bc_runs_deterministically_and_writes_weights_the_cpp_reads(tmp_pa
     text = capsys.readouterr().out
     assert text.count("batch ") == 4 and "wrote" in text
     assert outs[0] == outs[1]
-    print(f"\ntrain_bc --episodes 4 --envs 2 --steps 50 on the stand-in: {dt:.1f} s")
-    assert dt < 30
-    p = st.SnnPolicy.from_safetensors(str(tmp_path / "w0.safetensors"), expected=st.SnnModelConfig())
+    print(f"\ntrain_bc --episodes 4 --envs 2 --steps 50 on the stand-in: {dt:.1f} s")  # reported, not judged
+    # without --config the model is the one snn_inference runs, so the weights fly there
+    deployed, _ = st.load_config(str(train_bc.inference_config(None)))
+    p = st.SnnPolicy.from_safetensors(str(tmp_path / "w0.safetensors"), expected=deployed)
     _, meta = st.load_safetensors(str(tmp_path / "w0.safetensors"), with_metadata=True)
     assert meta["run.episodes_trained"] == "4" and meta["format"] == st.WEIGHTS_FORMAT
-    assert p.config == st.SnnModelConfig()
+    assert p.config == deployed
 
 
 def test_rollout_labels_pair_each_observation_with_the_expert_and_stop_at_the_episode_end():

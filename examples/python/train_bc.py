@@ -11,6 +11,8 @@ term (`training.loss.jerk_weight` 0.02) and the spike-rate band regulariser
 the state detached every `training.truncation_steps` = 20 control steps and one Adam update per
 episode (`training.optimiser`: lr 1e-4, weight decay 1e-6). Those are the paper's values, the C++
 defaults; `--config deploy/config/snn_learner.yaml` trains with the main job's recipe instead.
+Without --config the model is the one snn_inference runs (deploy/config/snn_inference.yaml, in the
+environment's config directory), so the weights fly there.
 
 Episode plans follow the C++ learner's `curriculum:` and `dagger:` sections (snn_learner.yaml, at
 the top level as the learner reads them; services/snn_learner/src/learner_config.cpp
@@ -40,7 +42,8 @@ made with that length, without re-creating environments.
 
 The weights are saved with the project's metadata (and `run.plan`, the plan as the C++ learner
 writes it), so `spikeservo-snn replay` reproduces the torch commands and `deploy/up.sh fly-snn
---weights W` flies them (with the default model config, which is deploy/config/snn_inference.yaml's).
+--weights W` flies them when the model is snn_inference's (the default, or a --config whose model
+section equals deploy/config/snn_inference.yaml's, as snn_learner.yaml's does).
 
     PYTHONPATH=build/python /usr/bin/python3 examples/python/train_bc.py --episodes 200 --envs 2 --out bc.safetensors
 
@@ -54,6 +57,7 @@ import argparse
 import dataclasses
 import inspect
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -354,6 +358,13 @@ def _parse_curriculum(text: str) -> CurriculumConfig:
     return c
 
 
+def inference_config(config_dir: Optional[str]) -> Path:
+    """snn_inference.yaml of the config directory the environment uses (VectorEnv's default:
+    $SPIKESERVO_CONFIG_DIR, else the repository's deploy/config)."""
+    root = config_dir or os.environ.get("SPIKESERVO_CONFIG_DIR") or Path(__file__).resolve().parents[2] / "deploy" / "config"
+    return Path(root) / "snn_inference.yaml"
+
+
 def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description="Behavioural cloning / DAgger of the expert into the torch SNN policy.")
     ap.add_argument("--episodes", type=int, default=100,
@@ -363,7 +374,8 @@ def parse_args(argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
     ap.add_argument("--config", default=None,
                     help="YAML with the SNN's model and training sections (top level or under snn:) and the learner's "
                          "curriculum: and dagger: sections (top level), e.g. deploy/config/snn_learner.yaml; "
-                         "default: the paper's values, the C++ defaults")
+                         "default: snn_inference's model (its config in the environment's config directory) and "
+                         "the paper's training values, the C++ defaults")
     ap.add_argument("--steps", type=int, default=None, metavar="N",
                     help="fly every episode N control steps (a flat curriculum N:N); default: the curriculum")
     ap.add_argument("--curriculum", type=_parse_curriculum, default=None, metavar="START:END[:RAMP]",
@@ -420,6 +432,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     import spikeservo  # PYTHONPATH=build/python
 
     model_cfg, training = st.load_config(args.config)
+    if args.config is None:  # the model the environment's snn_inference runs, so the weights fly there
+        model_cfg, _ = st.load_config(str(inference_config(args.config_dir)))
     curriculum, dagger = resolve_plan(args)
     if args.lr is not None:
         training.optimiser.lr = args.lr

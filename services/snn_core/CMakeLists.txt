@@ -11,7 +11,8 @@ spikeservo_library(spikeservo_snn_core
   PRIVATE_DEPS nlohmann_json::nlohmann_json ZLIB::ZLIB OpenSSL::Crypto)
 target_compile_definitions(spikeservo_snn_core PRIVATE SPIKESERVO_VERSION="${PROJECT_VERSION}")
 
-spikeservo_executable(spikeservo-snn SOURCES tools/spikeservo_snn.cpp DEPS spikeservo_snn_core)
+# init's default model is snn_inference's (its config struct has one owner: the inference core).
+spikeservo_executable(spikeservo-snn SOURCES tools/spikeservo_snn.cpp DEPS spikeservo_snn_core spikeservo_snn_inference_core)
 
 spikeservo_unit_test(snn_core_test
   SOURCES test/lif_test.cpp test/snn_policy_test.cpp test/snn_gradient_test.cpp test/adam_test.cpp

@@ -40,6 +40,7 @@ void BM_InProcessTraining(benchmark::State& state) {
   const WorldConfig world;
   const ClosedLoopConfigs configs = ClosedLoopConfigs::load(config_dir());
   learner::LearnerConfig cfg;
+  cfg.snn.model = configs.inference.model;  // the model the workers' snn_inference runs
   cfg.episodes = 20;
   cfg.workers = static_cast<std::uint32_t>(state.range(0));
   cfg.dagger.beta = 0.5;

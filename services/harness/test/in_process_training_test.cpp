@@ -36,6 +36,7 @@ class InProcessTrainingTest : public ::testing::Test {
 
   learner::LearnerConfig config(const std::filesystem::path& run_dir, std::uint32_t workers) const {
     learner::LearnerConfig c;
+    c.snn.model = configs_.inference.model;  // the model the workers' snn_inference runs (deploy/config)
     c.episodes = 8;
     c.workers = workers;
     c.dagger.beta = 0.5;  // the SNN flies, so the pinned weights version decides each episode

@@ -3,16 +3,18 @@
 //
 //   spikeservo-snn replay --weights W.safetensors --obs O.csv [--targets Y.csv]
 //                         [--grad-out G.safetensors] [--out R.csv] [--config C.yaml]
-//   spikeservo-snn init --seed S --out W.safetensors [--config C.yaml]
+//   spikeservo-snn init --seed S --out W.safetensors [--config C.yaml]   (default model: snn_inference's)
 //   spikeservo-snn export-c --weights W.safetensors --out DIR [--config C.yaml] [--prefix NAME]
 //
 // Exit codes: 0 success, 1 bad input (missing or malformed file), 2 bad usage or config.
 
+#include "spikeservo/common/paths.hpp"
 #include "spikeservo/snn/c_export.hpp"
 #include "spikeservo/snn/csv_table.hpp"
 #include "spikeservo/snn/snn_bptt.hpp"
 #include "spikeservo/snn/snn_checkpoint.hpp"
 #include "spikeservo/snn/snn_config.hpp"
+#include "spikeservo/snn_inference/snn_inference_config.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -108,8 +110,12 @@ int replay(const ReplayArgs& a) {
 }
 
 int init(const InitArgs& a) {
-  const SnnConfig cfg = load_config(a.config);
-  save_weights(a.out, cfg.model, SnnParams<float>::pytorch_default(cfg.model, a.seed));
+  // Without --config: the model snn_inference runs (its config file), so the weights fly there.
+  const SnnModelConfig model =
+      a.config.empty()
+          ? config::load_file<snn_inference::SnnInferenceConfig>(spikeservo::config_dir() / "snn_inference.yaml").model
+          : load_config(a.config).model;
+  save_weights(a.out, model, SnnParams<float>::pytorch_default(model, a.seed));
   return 0;
 }
 
@@ -141,7 +147,8 @@ int run(int argc, char** argv) {
   CLI::App* ini = app.add_subcommand("init", "write seeded PyTorch-default initial weights");
   ini->add_option("--seed", i.seed, "random seed")->required();
   ini->add_option("--out", i.out, "output weights (safetensors)")->required();
-  ini->add_option("--config", i.config, "SNN config YAML (model sizes)");
+  ini->add_option("--config", i.config,
+                  "SNN config YAML (its model section); default: snn_inference's model (deploy/config/snn_inference.yaml)");
 
   ExportCArgs x;
   CLI::App* xc = app.add_subcommand("export-c", "write the policy as a self-contained C99 module NAME.h + NAME.c (docs/onboard.md)");
