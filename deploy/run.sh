@@ -7,7 +7,8 @@
 #                 [--workers N] [--run-dir D]
 #
 #   default   the paper's 1,000-episode curriculum with the project's recipe (DAgger beta 0.5 from
-#             episode 300, the leaky output and loss weights of deploy/config): 50 poses x 600 steps (~15 min)
+#             episode 300; the output stages, readout bound and command limit, learning rate and
+#             loss weights of deploy/config): 50 poses x 600 steps (~15 min)
 #   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
 #   --smoke   4 short episodes, 1 pose of 100 steps: checks the whole chain (CI runs it, < 2 min)
 #   --seeds K  train and evaluate K training seeds, S to S + K - 1, on the same held-out poses, and
@@ -43,7 +44,7 @@ while [ $# -gt 0 ]; do
              # What deploy/config changes from the paper, set back: model keys for the learner,
              # snn_inference and evaluate alike, loss keys for the learner.
              paper_model=(model.output_decay=0 model.output_stages=1 model.internal_steps=8
-                          model.v_max_mps=[0.35,0.35,0.25] model.command_limit_mps=[0,0,0])
+                          'model.v_max_mps=[0.35,0.35,0.25]' 'model.command_limit_mps=[0,0,0]')
              for kv in loss.rate_penalty=episode loss.rate_high=0.18 loss.jerk_weight=0.02 loss.rate_weight=0.01 \
                        optimiser.lr=1e-4; do
                learner_extra+=(--set "snn.training.$kv")

@@ -13,8 +13,8 @@
 # (snn.model.KEY) and to snn_inference (model.KEY) alike, and physics:KEY=VALUE, camera:KEY=VALUE
 # or expert:KEY=VALUE overrides of those services, for training and evaluation alike. '#' starts a
 # comment. E.g.
-#   main
-#   paper  dagger.beta=0 snn.training.loss.rate_penalty=episode model:output_decay=0
+#   main   dagger.beta=0.5 dagger.start_episode=300
+#   bc_only  dagger.beta=0 model:output_stages=1 model:output_decay=0
 #   paper_floating_marker  dagger.beta=0 model:output_decay=0 physics:board_collides=false
 #
 # Run again with the same arguments, it resumes: finished runs are kept, an interrupted training

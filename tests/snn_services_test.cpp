@@ -603,9 +603,12 @@ TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenc
   // The training section the learner ran with, as its checkpoint records it: the paper's loss.
   const auto state = testing::read_bytes(dir / "train" / "checkpoints" / "training_state.safetensors");
   const std::string header(state.begin(), state.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(state.size(), 65536)));
-  for (const char* key : {"rate_penalty: episode", "rate_high: 0.18", "jerk_weight: 0.02", "rate_weight: 0.01"}) {
+  for (const char* key : {"rate_penalty: episode", "rate_high: 0.18", "jerk_weight: 0.02", "rate_weight: 0.01", "lr: 0.0001"}) {
     EXPECT_THAT(header, HasSubstr(key));
   }
+  EXPECT_EQ(w.model.output_stages, 1);
+  EXPECT_EQ(w.model.internal_steps, 8);
+  EXPECT_EQ(w.model.command_limit_mps, Eigen::Vector3d::Zero());
   std::ifstream f(dir / "eval" / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(f)["snn"]["runs"].get<int>(), 1);
 }

@@ -409,15 +409,30 @@ def test_evaluate_policy_scores_a_policy_that_copies_the_expert_like_the_expert(
     assert "| runs | 2 | 2 |" in table
 
 
+def command_limit(weights):
+    """The weights file's model.command_limit_mps (no key: no clip), from its safetensors header."""
+    with open(weights, "rb") as f:
+        n = int.from_bytes(f.read(8), "little")
+        meta = json.loads(f.read(n)).get("__metadata__", {})
+    text = meta.get("model.command_limit_mps")
+    return [float(v) for v in text.strip("[] ").split(",")] if text else [0.0, 0.0, 0.0]
+
+
 def replay(weights, obs, tmp_path, name):
-    """spikeservo-snn replay of `obs` (rows of q, dx, dy, s, gx, gy) from a fresh state."""
+    """spikeservo-snn replay of `obs` (rows of q, dx, dy, s, gx, gy) from a fresh state. replay runs
+    the training pass, so its vx, vy, vz are clipped here to the model's command limit, as the
+    flown command is (docs/snn.md, "Command limit")."""
     with open(tmp_path / f"{name}.csv", "w") as f:
         f.write("q,dx,dy,s,gx,gy\n")
         for row in obs:
             f.write(",".join(repr(float(x)) for x in row) + "\n")
     subprocess.run([str(SNN_CLI), "replay", "--weights", str(weights), "--obs", str(tmp_path / f"{name}.csv"), "--out",
                     str(tmp_path / f"{name}_out.csv")], check=True, capture_output=True)
-    return np.genfromtxt(tmp_path / f"{name}_out.csv", delimiter=",", names=True)
+    out = np.genfromtxt(tmp_path / f"{name}_out.csv", delimiter=",", names=True)
+    for axis, limit in zip(("vx", "vy", "vz"), command_limit(weights)):
+        if limit > 0:
+            out[axis] = np.clip(out[axis], -limit, limit)
+    return out
 
 
 def test_snn_policy_from_python_answers_as_the_inference_service_replays(tmp_path):

@@ -37,7 +37,8 @@ struct SnnModelConfig {
   // per control step, the first fed with vmax tanh(u_t). The paper's readout is memoryless (d = 0);
   // the filter averages the spike-count quantisation of a T = 8 window, which the jerk target
   // needs (docs/snn.md, "Leaky output").
-  double output_decay = 0.8;  // this project; 50-pose comparison of 0.8 / 0.9 / 0.95 / 2 x 0.667 / 2 x 0.8 in docs/results.md
+  // This project's default; deploy/config flies 3 x 0.75 (docs/results.md compares the settings tried).
+  double output_decay = 0.8;
   int output_stages = 1;
   // The flown command is clipped to +-command_limit_mps per axis after the leaky output; 0 on an
   // axis: no clip (the readout bound v_max is the only one, as in the paper). With v_max above the
