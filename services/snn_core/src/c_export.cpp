@@ -82,9 +82,7 @@ std::string upper(std::string_view s) {
 // The model config as the comment lines of the header, in the config's own key order.
 std::string model_yaml_comment(const SnnModelConfig& model) {
   YAML::Emitter e;
-  YAML::Node node = config::YamlWriter::to_node(model);
-  if (model.command_limit_mps.isZero(0.0)) node.remove("command_limit_mps");  // as the weights file's metadata
-  e << node;
+  e << written_model(model);  // as the weights file's metadata writes it
   std::string out;
   std::string_view text = e.c_str();
   while (!text.empty()) {

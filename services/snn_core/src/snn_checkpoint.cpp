@@ -199,13 +199,17 @@ void require_format(const SafetensorsView& view, std::string_view format, std::s
 
 }  // namespace
 
+YAML::Node written_model(const SnnModelConfig& model) {
+  YAML::Node n = config::YamlWriter::to_node(model);
+  if (model.command_limit_mps.isZero(0.0)) n.remove("command_limit_mps");
+  return n;
+}
+
 std::map<std::string, std::string> model_metadata(const SnnModelConfig& model) {
   std::map<std::string, std::string> out;
-  const YAML::Node n = config::YamlWriter::to_node(model);
-  for (const auto& kv : n) out.emplace(std::string(kModelPrefix) + kv.first.as<std::string>(), emit(kv.second));
-  // No clip is what a file without the key means (it predates the option): such a model is written
-  // as before, byte for byte.
-  if (model.command_limit_mps.isZero(0.0)) out.erase(std::string(kModelPrefix) + "command_limit_mps");
+  for (const auto& kv : written_model(model)) {
+    out.emplace(std::string(kModelPrefix) + kv.first.as<std::string>(), emit(kv.second));
+  }
   return out;
 }
 

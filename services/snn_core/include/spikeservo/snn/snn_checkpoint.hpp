@@ -16,6 +16,8 @@
 #include "spikeservo/snn/snn_params.hpp"
 #include "spikeservo/snn/snn_trainer.hpp"
 
+#include <yaml-cpp/yaml.h>
+
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -45,6 +47,10 @@ struct SnnWeights {
 
 // The model config as __metadata__ entries ("model.v_th" -> "0.3").
 std::map<std::string, std::string> model_metadata(const SnnModelConfig& model);
+// The model config as it is written down, in the config's key order (model_metadata, the exported
+// C header): every key, except a zero command_limit_mps, which is what a file without the key
+// means (it predates the option), so such a model is written as before, byte for byte.
+YAML::Node written_model(const SnnModelConfig& model);
 
 std::vector<std::uint8_t> encode_weights(const SnnModelConfig& model, const SnnParams<float>& params,
                                          std::map<std::string, std::string> extra_metadata = {});
