@@ -74,6 +74,7 @@ class Evaluation:
         self.summary = json.load(open(path / "summary.json"))
         self.runs = {"expert": [], "snn": []}
         self.empty = 0
+        self._steps = {}
         for r in self.summary["runs"]:
             run = report.load_run(path / "runs" / f"pose{r['pose']:03d}_{r['controller']}.csv")
             if len(run["step"]) == 0:
@@ -84,13 +85,16 @@ class Evaluation:
             self.runs[r["controller"]].append(run)
 
     def steps(self, controller, geo):
-        """Every recorded step of the controller's runs (the CSVs hold no terminal State), as arrays."""
-        runs = self.runs[controller]
-        cat = {k: np.concatenate([r[k] for r in runs]) for k in
-               ["px", "py", "pz", "snn_vx", "expert_vx"] + FEATURES}
-        p = np.stack([cat["px"], cat["py"], cat["pz"]], axis=1)
-        cat["d"] = np.linalg.norm(p - geo.target, axis=1)
-        return cat
+        """Every recorded step of the controller's runs (the CSVs hold no terminal State), as arrays;
+        made once per controller, as every table and figure reads them."""
+        if controller not in self._steps:
+            runs = self.runs[controller]
+            cat = {k: np.concatenate([r[k] for r in runs]) for k in
+                   ["px", "py", "pz", "snn_vx", "expert_vx"] + FEATURES}
+            p = np.stack([cat["px"], cat["py"], cat["pz"]], axis=1)
+            cat["d"] = np.linalg.norm(p - geo.target, axis=1)
+            self._steps[controller] = cat
+        return self._steps[controller]
 
 
 def pct(x):
