@@ -109,7 +109,17 @@ TEST(WorkersTest, TwoWorkersTrainTheSameWeightsWithBothFlyingWithOneAndWithOneKi
   ServiceSet set(kWorkerServices, kArgs, {}, "--workers 2");
   ASSERT_TRUE(set.ok()) << set.up_result().out << set.up_result().err;
   for (const char* w : {"w1", "w2"}) ASSERT_TRUE(testing::alive(worker_pid(set, w, "physics"))) << w;
-  const auto status = set.cli("status");
+  // One `status` hears whoever it discovered in its listening window: on a loaded machine that can
+  // be part of the set, so ask again (a minute at most) until both workers are seen whole.
+  const auto both_up = [](const std::string& out) {
+    return out.find("worker w1: idle episode 0 step 0; physics, camera, expert, snn_inference up\n") != std::string::npos &&
+           out.find("worker w2: idle episode 0 step 0; physics, camera, expert, snn_inference up\n") != std::string::npos;
+  };
+  auto status = set.cli("status");
+  for (const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+       !both_up(status.out) && std::chrono::steady_clock::now() < until;) {
+    status = set.cli("status");
+  }
   for (const char* w : {"w1", "w2"}) {
     EXPECT_THAT(status.out, HasSubstr(std::string("worker ") + w + ": idle episode 0 step 0; physics, camera, expert, "
                                       "snn_inference up\n"))
