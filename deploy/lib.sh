@@ -2,7 +2,7 @@
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build_dir=${SPIKESERVO_BUILD_DIR:-$root/build}
 run_dir=${SPIKESERVO_RUN_DIR:-$root/run}
-all_services=(physics expert camera snn_inference snn_learner)
+all_services=(physics expert camera snn_inference snn_learner viewer)
 # Started by up.sh on request only: the Fast DDS discovery server of the multi-host profile.
 extra_services=(discovery)
 

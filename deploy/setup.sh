@@ -29,7 +29,18 @@ packages=(
   # the Python module (build/python/spikeservo): pybind11 for Debian's python3, oneTBB for its
   # vector environments' threads; pytest runs its tests; PyTorch and PyYAML for examples/python
   pybind11-dev python3-pybind11 python3-dev libtbb-dev python3-pytest python3-torch python3-yaml
+  # the live viewer (services/viewer): websocketpp on standalone asio, for the Foxglove WebSocket
+  # protocol
+  libwebsocketpp-dev libasio-dev
+  # interop_test: another vendor's DDS (Eclipse Cyclone DDS's C API and its idlc) against the
+  # services (docs/interop.md)
+  cyclonedds-dev cyclonedds-tools
 )
+# Node.js and npm run the viewer's test client (tests/viewer_client, Foxglove's own protocol
+# client). Taken from Debian only where no node/npm is on the PATH: a machine may carry Node.js
+# from another archive, whose package conflicts with Debian's npm.
+command -v node >/dev/null || packages+=(nodejs)
+command -v npm >/dev/null || packages+=(npm)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -40,16 +51,25 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "setup: installing ${#missing[@]} packages: ${missing[*]}"
+  sudo_cmd=()
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "setup: need root or sudo to install packages" >&2; exit 1; }
+    sudo_cmd=(sudo)
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo_cmd[@]}" apt-get update -qq
+  "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "setup: packages done"
 fi
 
-echo "setup: installing ${#missing[@]} packages: ${missing[*]}"
-sudo_cmd=()
-if [ "$(id -u)" -ne 0 ]; then
-  command -v sudo >/dev/null || { echo "setup: need root or sudo to install packages" >&2; exit 1; }
-  sudo_cmd=(sudo)
+# The viewer's test client, exactly as its committed lockfile pins it (npm registry). Skipped when
+# node_modules already matches the lockfile.
+client=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/tests/viewer_client
+if [ ! -f "$client/node_modules/.package-lock.json" ] ||
+   [ "$client/package-lock.json" -nt "$client/node_modules/.package-lock.json" ]; then
+  echo "setup: npm ci in tests/viewer_client"
+  (cd "$client" && npm ci --no-audit --no-fund --loglevel=error)
 fi
-export DEBIAN_FRONTEND=noninteractive
-"${sudo_cmd[@]}" apt-get update -qq
-"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 echo "setup: done"

@@ -13,7 +13,7 @@ spikeservo_benchmark(lockstep_bench
   SOURCES bench/lockstep_bench.cpp
   DEPS spikeservo_test_support spikeservo_dds spikeservo_msg_adapters spikeservo_expert_core)
 if(TARGET lockstep_bench)
-  add_dependencies(lockstep_bench spikeservo spikeservo_physics spikeservo_expert spikeservo_camera)
+  add_dependencies(lockstep_bench spikeservo spikeservo_physics spikeservo_expert spikeservo_camera spikeservo_viewer)
 endif()
 
 spikeservo_unit_test(camera_service_test
@@ -38,6 +38,23 @@ spikeservo_unit_test(security_service_test
   TIMEOUT 180)
 add_dependencies(security_service_test spikeservo spikeservo-snn spikeservo_physics spikeservo_expert)
 add_subdirectory(faults)
+
+# Another vendor's DDS against the services: Cyclone DDS's C API, types from idl/ by its idlc.
+add_subdirectory(interop)
+spikeservo_unit_test(interop_test
+  SOURCES interop_test.cpp
+  DEPS spikeservo_test_support spikeservo_harness spikeservo_dds spikeservo_msg_adapters nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 400)
+add_dependencies(interop_test spikeservo spikeservo_physics spikeservo_expert spikeservo_cyclone_client)
+
+# The viewer against Foxglove's own client (Node.js, tests/viewer_client; deploy/setup.sh installs it).
+spikeservo_unit_test(viewer_test
+  SOURCES viewer_test.cpp
+  DEPS spikeservo_test_support nlohmann_json::nlohmann_json
+  LABELS multiprocess
+  TIMEOUT 600)  # above its two cases' own limits (240 s each)
+add_dependencies(viewer_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera spikeservo_viewer)
 
 spikeservo_unit_test(multihost_test
   SOURCES multihost_test.cpp
@@ -80,6 +97,12 @@ add_test(NAME report_scripts_test
   COMMAND ${SPIKESERVO_PYTHON} -m pytest -q -p no:cacheprovider ${SPIKESERVO_SOURCE_DIR}/deploy/report/test
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(report_scripts_test PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
+# The ROS 2 message package (ros2/spikeservo_msgs) against idl/: same names, fields, order, bounds.
+add_test(NAME ros2_msgs_test
+  COMMAND ${SPIKESERVO_PYTHON} -m pytest -q -p no:cacheprovider ${SPIKESERVO_SOURCE_DIR}/ros2/spikeservo_msgs/test
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(ros2_msgs_test PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
 spikeservo_unit_test(workers_test
   SOURCES workers_test.cpp

@@ -28,7 +28,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <future>
+#include <thread>
 #include <limits>
 #include <optional>
 
@@ -379,6 +381,52 @@ TEST_F(LockstepTest, RealtimeWatchdogLevelsAfterHalfASecondAndStopsTheMotorsAfte
   // Paced to the wall clock: the simulated span took about as long in real time.
   const double sim_s = states.back().sim_time_s;
   EXPECT_GT(wall_s, 0.9 * sim_s);
+}
+
+TEST_F(LockstepTest, SelectPrintsTheEpisodeAndStepAtWhichPhysicsAppliedTheSwitch) {
+  ServiceSet services({"physics", "expert"}, {{"physics", "--set lockstep.max_steps_per_s=100"}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  // Idle physics: the selection is latched for the next episode, and `select` says so.
+  const auto idle = parse_line(services.cli("select expert"));
+  EXPECT_EQ(idle["selected"], "expert");
+  EXPECT_EQ(idle["episode_id"], 0);
+  EXPECT_EQ(idle["effective_step"], -1);
+
+  char tmpl[] = "/tmp/spikeservo-select-XXXXXX";
+  const std::filesystem::path dir = mkdtemp(tmpl);
+  {
+    std::ofstream actions(dir / "actions.csv");
+    actions << "vx,vy,vz\n";
+    for (int k = 0; k < 1000; ++k) actions << "0.05,0,0\n";
+  }
+  // The CLI flies EXTERNAL from a script (10 s at 100 steps/s); the expert takes over mid-flight,
+  // once the test has seen the episode under way.
+  TestClient client(services.domain());
+  auto flight = std::async(std::launch::async, [&] {
+    return services.cli("episode --steps 1000 --seed 3 --episode-id 8181 --actions " + (dir / "actions.csv").string() +
+                        " --record " + (dir / "record.jsonl").string());
+  });
+  while (auto s = client.next_state()) {
+    if (s->episode_id == 8181 && s->step >= 20) break;
+  }
+  const auto sel = parse_line(services.cli("select expert"));
+  const auto ep = parse_line(flight.get());
+  EXPECT_EQ(ep["status"], "completed");
+  ASSERT_EQ(sel["episode_id"], 8181) << sel.dump() << " (the episode was at step 20 or later, 10 s long)";
+  EXPECT_EQ(sel["previous"], "external");
+  const auto k = sel["effective_step"].get<std::int64_t>();
+  std::ifstream record(dir / "record.jsonl");
+  std::string line;
+  int checked = 0;
+  while (std::getline(record, line)) {
+    const auto st = nlohmann::json::parse(line);
+    if (st["terminal"].get<bool>()) continue;
+    EXPECT_EQ(st["active_source"], st["step"].get<std::int64_t>() < k ? "external" : "expert")
+        << "step " << st["step"] << ", switch reported at " << k;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 1000);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {

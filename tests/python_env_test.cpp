@@ -71,7 +71,10 @@ TEST(PythonEnvTest, TheEnvironmentTheInProcessCliAndTheServicesFlyOneActionSeque
   for (std::size_t k = 0; k < dds.size(); ++k) {
     // Parsed, the numbers are the doubles physics computed: == is bit equality here.
     EXPECT_EQ(ip[k], dds[k]) << "in process against DDS, State " << k;
-    EXPECT_EQ(py[k], dds[k]) << "Python against DDS, State " << k;
+    // The Python info carries the record's first 13 fields (not the motors, counters and episode
+    // context); those must match the DDS record's bit for bit.
+    ASSERT_EQ(py[k].size(), 13U) << py[k].dump();
+    for (const auto& [key, value] : py[k].items()) EXPECT_EQ(value, dds[k][key]) << "Python against DDS, State " << k << ", " << key;
   }
   EXPECT_EQ(dds.back()["terminal"], true);
   EXPECT_EQ(dds[1]["applied_v_W"][0], 0.3) << "row 0 answered State(0)";

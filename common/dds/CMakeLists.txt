@@ -1,7 +1,8 @@
 spikeservo_library(spikeservo_dds
   SOURCES src/participant.cpp src/endpoints.cpp src/wait_set.cpp src/shutdown_signal.cpp
           src/node_status_reporter.cpp src/node_runtime.cpp src/security.cpp src/topics.cpp src/peers.cpp
-  PUBLIC_DEPS spikeservo_common spikeservo_msgs fastrtps fastcdr Threads::Threads)
+          src/source_selector.cpp
+  PUBLIC_DEPS spikeservo_common spikeservo_msgs spikeservo_msg_adapters fastrtps fastcdr Threads::Threads)
 
 spikeservo_unit_test(dds_test
   SOURCES test/endpoints_test.cpp test/shutdown_signal_test.cpp test/security_test.cpp test/peers_test.cpp

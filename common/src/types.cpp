@@ -55,4 +55,14 @@ bool clamp_observation(std::array<float, 6>& o) {
   return changed;
 }
 
+std::string_view node_state_name(std::uint8_t state) {
+  switch (state) {
+    case 0: return "starting";
+    case 1: return "idle";
+    case 2: return "running";
+    case 3: return "stopping";
+    default: return "?";
+  }
+}
+
 }  // namespace spikeservo

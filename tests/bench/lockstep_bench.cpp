@@ -25,11 +25,15 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <sys/wait.h>
+#include <csignal>
+#include <regex>
 #include <cstdlib>
 #include <map>
 #include <memory>
 #include <optional>
 #include <thread>
+#include <utility>
 
 namespace spikeservo {
 namespace {
@@ -84,8 +88,9 @@ struct Rig {
   dds::Reader<wire::EpisodeStatusPubSubType> status;
 };
 
-void BM_MultiProcessLockstep(benchmark::State& state, const std::string& profile) {
-  Rig rig(profile);
+// The benchmark loop of the expert-flown cases: one episode of state.range(0) steps an
+// iteration. Returns the steps flown and physics's own wall time for them.
+std::pair<std::int64_t, double> fly_expert_episodes(benchmark::State& state, Rig& rig) {
   const auto steps = static_cast<std::uint32_t>(state.range(0));
   std::uint32_t id = 1;
   double physics_wall_s = 0.0;
@@ -96,12 +101,67 @@ void BM_MultiProcessLockstep(benchmark::State& state, const std::string& profile
     physics_wall_s += s.wall_time_s;
     if (s.missed_deadlines != 0) state.SkipWithError("missed deadlines in a benchmark episode");
   }
+  return {total, physics_wall_s};
+}
+
+void BM_MultiProcessLockstep(benchmark::State& state, const std::string& profile) {
+  Rig rig(profile);
+  const auto [total, physics_wall_s] = fly_expert_episodes(state, rig);
   state.SetItemsProcessed(total);
   state.counters["control_steps_per_s"] = benchmark::Counter(static_cast<double>(total), benchmark::Counter::kIsRate);
   // Physics's own clock, excluding request/status round trips: the lockstep loop itself.
   state.counters["loop_steps_per_s"] = static_cast<double>(total) / physics_wall_s;
   state.counters["x_real_time"] = static_cast<double>(total) * 0.04 / physics_wall_s;
 }
+// The viewer's cost to the lockstep (physics, expert and the camera, whose images the viewer
+// sends): no viewer (mode 0), the viewer with no client (1), and the viewer with Foxglove's own
+// client subscribed to every channel (2), each on services of its own in this one run.
+void BM_MultiProcessLockstepViewer(benchmark::State& state) {
+  const auto mode = state.range(1);
+  std::vector<std::string> which{"physics", "expert", "camera"};
+  if (mode > 0) which.emplace_back("viewer");
+  setenv("SPIKESERVO_ARGS_VIEWER", "--set port=0", 1);
+  Rig rig("spikeservo_local", which);
+  pid_t client = -1;
+  const std::string ready = "/tmp/spikeservo-viewer-bench-" + std::to_string(getpid());
+  std::remove(ready.c_str());
+  if (mode == 2) {
+    const std::regex re(R"(ws://127\.0\.0\.1:(\d+))");
+    std::smatch m;
+    std::string log;
+    for (int i = 0; i < 100 && !std::regex_search(log = rig.services.log("viewer"), m, re); ++i) {
+      std::this_thread::sleep_for(100ms);
+    }
+    if (m.empty()) {
+      state.SkipWithError("the viewer did not report its port");
+      return;
+    }
+    const std::string cmd = "exec node " +
+                            (testing::ServiceSet::source_dir() / "tests" / "viewer_client" / "subscribe_all.mjs").string() +
+                            " --url ws://127.0.0.1:" + m[1].str() + " --ready " + ready + " >/dev/null 2>&1";
+    client = fork();
+    if (client == 0) {
+      execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    for (int i = 0; i < 300 && access(ready.c_str(), F_OK) != 0; ++i) std::this_thread::sleep_for(100ms);
+    if (access(ready.c_str(), F_OK) != 0) {
+      kill(client, SIGKILL);
+      waitpid(client, nullptr, 0);
+      state.SkipWithError("the Foxglove client did not subscribe (is tests/viewer_client installed?)");
+      return;
+    }
+    std::this_thread::sleep_for(1s);  // the channels advertised after the first batch
+  }
+  const auto [total, physics_wall_s] = fly_expert_episodes(state, rig);
+  if (client > 0) {
+    kill(client, SIGTERM);
+    waitpid(client, nullptr, 0);
+    std::remove(ready.c_str());
+  }
+  state.counters["loop_steps_per_s"] = static_cast<double>(total) / physics_wall_s;
+}
+
 // The camera in the loop, as the SNN will fly: State(k) -> camera -> Features(k) -> a command
 // source -> Command(k) -> physics. This process is that source: it answers each State only once
 // the camera's Features for it arrived (with the expert's law, so the flight stays sane).
@@ -212,6 +272,11 @@ BENCHMARK_CAPTURE(BM_MultiProcessLockstepAcrossHosts, discovery_client, std::str
     ->Arg(2000)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_MultiProcessLockstepAcrossHosts, secure_peers, std::string("spikeservo_secure_peers"))
     ->Arg(2000)->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+BENCHMARK(BM_MultiProcessLockstepViewer)
+    ->ArgNames({"steps", "viewer"})
+    ->Args({2000, 0})->Args({2000, 1})->Args({2000, 2})
+    ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 BENCHMARK(BM_MultiProcessLockstepCameraInLoop)->Arg(600)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
 

@@ -9,10 +9,11 @@ bool TopicSpec::allows_reader_role(std::string_view role) const {
 }
 
 std::span<const TopicSpec> all_topics() {
-  static const std::array<TopicSpec, 10> kAll{topics::kState.spec,         topics::kCommand.spec,
+  static const std::array<TopicSpec, 11> kAll{topics::kState.spec,         topics::kCommand.spec,
                                               topics::kFeatures.spec,      topics::kSnnTelemetry.spec,
                                               topics::kEpisodeRequest.spec, topics::kEpisodeStatus.spec,
-                                              topics::kSourceSelect.spec,  topics::kCameraImage.spec,
+                                              topics::kSourceSelect.spec,  topics::kSourceSwitch.spec,
+                                              topics::kCameraImage.spec,
                                               topics::kSnnWeights.spec,    topics::kNodeStatus.spec};
   return kAll;
 }

@@ -240,6 +240,44 @@ std::optional<SourceSelect> from_msg(const wire::SourceSelect& m) {
   return s;
 }
 
+NodeReport from_msg(const wire::NodeStatus& m) {
+  NodeReport n{m.node().to_string(), m.pid(),  m.host().to_string(), m.state(), m.episode_id(),
+               m.step(),             m.uptime_s(), m.detail().to_string(), {}};
+  n.endpoints.reserve(m.endpoints().size());
+  for (const auto& e : m.endpoints()) n.endpoints.push_back({e.topic().to_string(), e.is_writer(), e.matched()});
+  return n;
+}
+
+wire::SourceSwitch to_msg(const SourceSwitch& s) {
+  wire::SourceSwitch m;
+  m.source(source_to_wire(s.source));
+  m.previous_source(source_to_wire(s.previous_source));
+  m.episode_id(s.episode_id);
+  m.effective_step(s.effective_step);
+  m.requested_step(s.requested_step);
+  m.late(s.late);
+  m.requested_by(s.requested_by.size() > 63 ? s.requested_by.substr(0, 63) : s.requested_by);
+  return m;
+}
+
+std::optional<SourceSwitch> from_msg(const wire::SourceSwitch& m) {
+  const auto source = source_from_wire(m.source());
+  const auto previous = source_from_wire(m.previous_source());
+  if (!source || !previous || m.effective_step() < SourceSwitch::kBetweenEpisodes ||
+      m.requested_step() < SourceSelect::kNextStep) {
+    return std::nullopt;
+  }
+  SourceSwitch s;
+  s.source = *source;
+  s.previous_source = *previous;
+  s.episode_id = m.episode_id();
+  s.effective_step = m.effective_step();
+  s.requested_step = m.requested_step();
+  s.late = m.late();
+  s.requested_by = m.requested_by();
+  return s;
+}
+
 wire::Features to_msg(const FeatureVector& f) {
   wire::Features m;
   m.episode_id(f.episode_id);

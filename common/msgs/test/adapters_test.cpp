@@ -121,6 +121,28 @@ TEST(AdaptersTest, SourceSelectRejectsNoneAndInvalidSteps) {
   EXPECT_FALSE(from_msg(m));
 }
 
+TEST(AdaptersTest, SourceSwitchRoundTripsEveryFieldAndRejectsUnknownValues) {
+  const SourceSwitch s{CommandSource::Snn, CommandSource::External, 17, 151, 150, true, "viewer:pid 9 #3"};
+  auto m = to_msg(s);
+  const auto back = from_msg(m);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->source, s.source);
+  EXPECT_EQ(back->previous_source, s.previous_source);
+  EXPECT_EQ(back->episode_id, s.episode_id);
+  EXPECT_EQ(back->effective_step, s.effective_step);
+  EXPECT_EQ(back->requested_step, s.requested_step);
+  EXPECT_EQ(back->late, s.late);
+  EXPECT_EQ(back->requested_by, s.requested_by);
+  m.source(99);
+  EXPECT_FALSE(from_msg(m));
+  m = to_msg(s);
+  m.effective_step(-2);
+  EXPECT_FALSE(from_msg(m));
+  m = to_msg(s);
+  m.requested_step(-2);
+  EXPECT_FALSE(from_msg(m));
+}
+
 TEST(AdaptersTest, FeaturesAndTelemetryRoundTrip) {
   FeatureVector f;
   f.episode_id = 4;

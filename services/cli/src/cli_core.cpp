@@ -13,16 +13,6 @@
 
 namespace spikeservo::cli {
 
-std::string_view node_state_name(std::uint8_t state) {
-  switch (state) {
-    case 0: return "starting";
-    case 1: return "idle";
-    case 2: return "running";
-    case 3: return "stopping";
-    default: return "?";
-  }
-}
-
 std::vector<std::string> worker_lines(const std::vector<NodeReport>& nodes) {
   static constexpr std::array<std::string_view, 4> kServices{"physics", "camera", "expert", "snn_inference"};
   std::map<std::string, std::map<std::string, const NodeReport*>> by_worker;
@@ -99,26 +89,6 @@ nlohmann::ordered_json episode_summary(const EpisodeSummaryInput& in) {
   j["wall_time_s"] = s.wall_time_s;
   j["steps_per_s"] = s.wall_time_s > 0.0 ? s.steps_completed / s.wall_time_s : 0.0;
   j["transport"] = in.transport;
-  return j;
-}
-
-nlohmann::ordered_json state_record_json(const VehicleState& s) {
-  const auto v3 = [](const Eigen::Vector3d& v) { return nlohmann::ordered_json::array({v.x(), v.y(), v.z()}); };
-  const auto& b = s.body;
-  nlohmann::ordered_json j;
-  j["episode_id"] = s.episode_id;
-  j["step"] = s.step;
-  j["sim_time_s"] = s.sim_time_s;
-  j["p_W"] = v3(b.p_W);
-  j["v_W"] = v3(b.v_W);
-  j["q_WB"] = {b.q_WB.w(), b.q_WB.x(), b.q_WB.y(), b.q_WB.z()};
-  j["omega_B"] = v3(b.omega_B);
-  j["applied_v_W"] = v3(s.applied_v_W);
-  j["active_source"] = std::string(to_string(s.active_source));
-  j["terminal"] = s.terminal;
-  j["crashed"] = s.crashed;
-  j["out_of_bounds"] = s.out_of_bounds;
-  j["watchdog"] = s.watchdog_active;
   return j;
 }
 

@@ -22,6 +22,8 @@
 #include "spikeservo/harness/in_process_evaluation.hpp"
 #include "spikeservo/harness/in_process_training.hpp"
 #include "spikeservo/dds/shutdown_signal.hpp"
+#include "spikeservo/common/domain_json.hpp"
+#include "spikeservo/dds/source_selector.hpp"
 #include "spikeservo/snn_learner/training_progress.hpp"
 #include "spikeservo/msgs/adapters.hpp"
 #include "spikeservo/physics/physics_config.hpp"
@@ -113,7 +115,7 @@ struct EpisodeScript {
     return VelocityCommand{st.episode_id, st.step, CommandSource::External, actions[st.step], 0.0};
   }
   void add(const VehicleState& st) {
-    if (record) *record << state_record_json(st).dump() << '\n';
+    if (record) *record << state_json(st).dump() << '\n';
   }
   void close(const std::filesystem::path& file) {
     if (!record) return;
@@ -247,20 +249,28 @@ int select_source(const SelectArgs& a, const CliConfig& cfg, dds::NodeRuntime& r
   if (!source || *source == CommandSource::None) throw std::invalid_argument("select takes expert, snn or external");
   if (a.at_step < SourceSelect::kNextStep) throw std::invalid_argument("--at-step must be >= 0");
   dds::Participant p(rt.participant);
-  dds::Writer<wire::SourceSelectPubSubType> writer(p, dds::topics::kSourceSelect, rt.ns);
-  if (!writer.wait_for_matched(1, ms(cfg.connect_timeout_s))) {
+  dds::SourceSelector selector(p, rt.ns);
+  if (!selector.wait_for_physics(ms(cfg.connect_timeout_s))) {
     return no_answer(fmt::format("no physics service answered on DDS domain {} within {:.1f} s",
                                  rt.participant.domain_id, cfg.connect_timeout_s));
   }
-  SourceSelect sel{*source, a.episode_id, a.at_step, fmt::format("cli:pid {}", getpid())};
-  writer.write(msgs::to_msg(sel));
-  if (!writer.wait_for_acknowledgments(ms(cfg.ack_timeout_s))) {
-    return no_answer("physics did not acknowledge the source selection");
-  }
+  const SourceSelect sel{*source, a.episode_id, a.at_step, dds::SourceSelector::unique_tag("cli")};
+  selector.send(sel);
   nlohmann::ordered_json j;
   j["selected"] = std::string(to_string(*source));
-  j["effective_step"] = a.at_step;
-  j["episode_id"] = a.episode_id;
+  if (a.at_step != SourceSelect::kNextStep) {
+    // Scheduled: physics applies it when that step comes, possibly in an episode not yet started.
+    j["scheduled_step"] = a.at_step;
+    j["episode_id"] = a.episode_id;
+    std::cout << j.dump() << std::endl;
+    return 0;
+  }
+  const auto sw = selector.wait_for_switch(sel.requested_by, ms(cfg.ack_timeout_s), rt.shutdown.get());
+  if (!sw) return no_answer(fmt::format("physics did not report applying the selection within {:.1f} s", cfg.ack_timeout_s));
+  j["previous"] = std::string(to_string(sw->previous_source));
+  // -1 with episode 0: physics was between episodes; the next episode that names no source starts with it.
+  j["effective_step"] = sw->effective_step;
+  j["episode_id"] = sw->episode_id;
   std::cout << j.dump() << std::endl;
   return 0;
 }
@@ -341,14 +351,6 @@ int report(const std::filesystem::path& dir, const std::filesystem::path& train_
   return WIFEXITED(rc) && WEXITSTATUS(rc) == 0 ? 0 : 2;
 }
 
-NodeReport from_wire(const wire::NodeStatus& m) {
-  NodeReport n{m.node().to_string(), m.pid(),        m.host().to_string(), m.state(),
-               m.episode_id(),     m.step(),       m.uptime_s(),         m.detail().to_string(),
-               {}};
-  for (const auto& e : m.endpoints()) n.endpoints.push_back({e.topic().to_string(), e.is_writer(), e.matched()});
-  return n;
-}
-
 struct StatusArgs {
   std::vector<std::string> wait_for;
   double timeout_s = 20.0;
@@ -403,7 +405,7 @@ int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   while (!rt.shutdown->requested()) {
     ws.wait(100ms);
     wire::NodeStatus m;
-    while (nodes_reader.take(m)) nodes[m.node().to_string()] = from_wire(m);
+    while (nodes_reader.take(m)) nodes[m.node().to_string()] = msgs::from_msg(m);
     wire::EpisodeStatus e;
     while (episodes_reader.take(e)) {
       if (auto s = msgs::from_msg(e); s && s->event == EpisodeEvent::Finished) last = s;

@@ -74,43 +74,6 @@ TEST(EpisodeSummaryTest, HasTheFieldsTheIssueNamesFirst) {
 }
 
 // Every field of the record, and each number exactly (it parses back to the same double).
-TEST(StateRecordTest, EveryFieldIsWrittenAndParsesBackToTheSameValue) {
-  VehicleState s;
-  s.episode_id = 7;
-  s.step = 12;
-  s.sim_time_s = 0.48000000000000004;
-  s.body.p_W = {-1.404434795905527, 0.1 / 3.0, 1e-17};
-  s.body.v_W = {0.25, -2.0 / 7.0, 3.0};
-  s.body.q_WB = Eigen::Quaterniond(0.9, 0.1, -0.2, 0.3).normalized();
-  s.body.omega_B = {1.0 / 9.0, 0.0, -5.5};
-  s.applied_v_W = {0.35, -0.35, 0.1};
-  s.active_source = CommandSource::External;
-  s.terminal = true;
-  s.crashed = true;
-  s.out_of_bounds = false;
-  s.watchdog_active = true;
-  const auto j = nlohmann::json::parse(state_record_json(s).dump());
-  EXPECT_EQ(j["episode_id"], 7);
-  EXPECT_EQ(j["step"], 12);
-  EXPECT_EQ(j["sim_time_s"].get<double>(), s.sim_time_s);
-  for (int i = 0; i < 3; ++i) {
-    EXPECT_EQ(j["p_W"][i].get<double>(), s.body.p_W[i]);
-    EXPECT_EQ(j["v_W"][i].get<double>(), s.body.v_W[i]);
-    EXPECT_EQ(j["omega_B"][i].get<double>(), s.body.omega_B[i]);
-    EXPECT_EQ(j["applied_v_W"][i].get<double>(), s.applied_v_W[i]);
-  }
-  EXPECT_EQ(j["q_WB"][0].get<double>(), s.body.q_WB.w());
-  EXPECT_EQ(j["q_WB"][1].get<double>(), s.body.q_WB.x());
-  EXPECT_EQ(j["q_WB"][2].get<double>(), s.body.q_WB.y());
-  EXPECT_EQ(j["q_WB"][3].get<double>(), s.body.q_WB.z());
-  EXPECT_EQ(j["active_source"], "external");
-  EXPECT_EQ(j["terminal"], true);
-  EXPECT_EQ(j["crashed"], true);
-  EXPECT_EQ(j["out_of_bounds"], false);
-  EXPECT_EQ(j["watchdog"], true);
-  EXPECT_EQ(j.size(), 13U);
-}
-
 class ActionScriptTest : public ::testing::Test {
  protected:
   std::filesystem::path write(const std::string& text) {

@@ -15,6 +15,7 @@
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
 #include <spikeservo/msg/FeaturesPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <spikeservo/msg/SourceSwitchPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
 #include <chrono>
@@ -38,13 +39,14 @@ class PhysicsNode final : private LockstepPort {
         participant_(rt.participant),
         state_writer_(participant_, dds::topics::kState, rt.ns),
         status_writer_(participant_, dds::topics::kEpisodeStatus, rt.ns),
+        switch_writer_(participant_, dds::topics::kSourceSwitch, rt.ns),
         command_reader_(participant_, dds::topics::kCommand, rt.ns, dds::qos::kLockstep),
         request_reader_(participant_, dds::topics::kEpisodeRequest, rt.ns, dds::qos::kRequest),
         select_reader_(participant_, dds::topics::kSourceSelect, rt.ns, dds::qos::kLatched),
         reporter_(participant_, rt.node),
         sim_(world, cfg) {
     for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
-             &state_writer_, &status_writer_, &command_reader_, &request_reader_, &select_reader_}) {
+             &state_writer_, &status_writer_, &switch_writer_, &command_reader_, &request_reader_, &select_reader_}) {
       reporter_.track(*e);
     }
     // Idle, physics still drains its lockstep readers: they keep every unread sample (the
@@ -113,6 +115,13 @@ class PhysicsNode final : private LockstepPort {
         spdlog::warn("ignoring invalid SourceSelect (source {}, effective_step {})", m.source(), m.effective_step());
       }
     }
+    publish_switches();  // between episodes a selection applies as it is submitted
+  }
+
+  // Where each applied selection took effect, for its requester (spikeservo select, the viewer).
+  void publish_switches() {
+    for (const SourceSwitch& sw : sim_.switches()) switch_writer_.write(msgs::to_msg(sw));
+    sim_.clear_switches();
   }
 
   void publish_status(EpisodeStatus s) {
@@ -186,6 +195,7 @@ class PhysicsNode final : private LockstepPort {
   void publish_step() {
     msgs::to_msg(sim_.begin_step(), state_msg_);
     state_writer_.write(state_msg_);
+    if (!sim_.switches().empty()) publish_switches();
   }
 
   // Integrates one control period, timing it for EpisodeStatus.physics_time_s.
@@ -310,6 +320,7 @@ class PhysicsNode final : private LockstepPort {
   dds::Participant participant_;
   dds::Writer<wire::StatePubSubType> state_writer_;
   dds::Writer<wire::EpisodeStatusPubSubType> status_writer_;
+  dds::Writer<wire::SourceSwitchPubSubType> switch_writer_;
   dds::Reader<wire::CommandPubSubType> command_reader_;
   dds::Reader<wire::EpisodeRequestPubSubType> request_reader_;
   dds::Reader<wire::SourceSelectPubSubType> select_reader_;

@@ -33,7 +33,9 @@ PhysicsSim::PhysicsSim(const WorldConfig& world, const PhysicsConfig& config)
       motors_(config.vehicle),
       controller_(controller_params_, config.physics_rate_hz),
       physics_steps_per_control_(config.physics_steps_per_control()),
-      dt_s_(config.physics_dt_s()) {}
+      dt_s_(config.physics_dt_s()) {
+  switches_.reserve(kMaxPendingSwitches);
+}
 
 std::optional<std::string> PhysicsSim::check_request(const EpisodeRequest& r) const {
   if (r.episode_id == 0) return "episode_id must be > 0";
@@ -106,6 +108,7 @@ void PhysicsSim::submit_source_select(const SourceSelect& select) {
       spdlog::info("source {} selected between episodes (requested by {})", to_string(select.source),
                    select.requested_by.empty() ? "?" : select.requested_by);
     }
+    note_switch(select, latched_, 0, SourceSwitch::kBetweenEpisodes, false);
     latched_ = select.source;
     active_ = select.source;
     return;
@@ -121,10 +124,12 @@ void PhysicsSim::apply_due_selections() {
   for (auto it = pending_.begin(); it != pending_.end();) {
     const bool this_episode = it->episode_id == 0 || it->episode_id == request_.episode_id;
     bool due = it->effective_step == SourceSelect::kNextStep;
+    bool late = false;
     if (!due && running_ && this_episode) {
       const auto k = static_cast<std::int64_t>(step_);
       due = it->effective_step <= k;
-      if (it->effective_step < k) {
+      late = it->effective_step < k;
+      if (late) {
         ++late_selections_;
         spdlog::warn("source selection for step {} arrived at step {}; applied late", it->effective_step, k);
       }
@@ -137,11 +142,18 @@ void PhysicsSim::apply_due_selections() {
       spdlog::info("source {} -> {} at step {} (requested by {})", to_string(active_), to_string(it->source), step_,
                    it->requested_by.empty() ? "?" : it->requested_by);
     }
+    note_switch(*it, active_, request_.episode_id, step_, late);
     active_ = it->source;
     latched_ = it->source;
     schedule_overridden_ = running_;
     it = pending_.erase(it);
   }
+}
+
+void PhysicsSim::note_switch(const SourceSelect& select, CommandSource previous, std::uint32_t episode_id,
+                             std::int64_t step, bool late) {
+  if (switches_.size() >= kMaxPendingSwitches) switches_.erase(switches_.begin());  // nobody drains: keep the newest
+  switches_.push_back({select.source, previous, episode_id, step, select.effective_step, late, select.requested_by});
 }
 
 const VehicleState& PhysicsSim::begin_step() {

@@ -245,6 +245,51 @@ TEST_F(PhysicsSimTest, AScheduledSelectionThatArrivesLateIsAppliedAndCounted) {
   EXPECT_EQ(sim.late_selections(), 1U);
 }
 
+TEST_F(PhysicsSimTest, EveryAppliedSelectionReportsTheEpisodeAndTheFirstStepItDrives) {
+  PhysicsSim sim(world_, cfg_);
+  sim.submit_source_select(SourceSelect{CommandSource::Snn, 0, SourceSelect::kNextStep, "idle"});
+  ASSERT_EQ(sim.switches().size(), 1U);
+  EXPECT_EQ(sim.switches()[0].episode_id, 0U) << "applied between episodes";
+  EXPECT_EQ(sim.switches()[0].effective_step, SourceSwitch::kBetweenEpisodes);
+  EXPECT_EQ(sim.switches()[0].previous_source, CommandSource::Expert);
+  sim.clear_switches();
+
+  sim.start(request({0, 0, 1}, 20, 7));  // names the expert
+  std::vector<SourceSwitch> seen;
+  while (sim.running()) {
+    if (sim.step() == 4) sim.submit_source_select(SourceSelect{CommandSource::External, 0, SourceSelect::kNextStep, "a"});
+    if (sim.step() == 5) sim.submit_source_select(SourceSelect{CommandSource::Snn, 7, 12, "b"});
+    if (sim.step() == 14) sim.submit_source_select(SourceSelect{CommandSource::Snn, 0, SourceSelect::kNextStep, "c"});
+    if (sim.step() == 16) sim.submit_source_select(SourceSelect{CommandSource::Expert, 0, 15, "d"});
+    EXPECT_TRUE(sim.switches().empty()) << "nothing applies before begin_step";
+    const VehicleState& s = sim.begin_step();
+    for (const SourceSwitch& sw : sim.switches()) {
+      EXPECT_EQ(sw.effective_step, static_cast<std::int64_t>(s.step)) << sw.requested_by;
+      EXPECT_EQ(s.active_source, sw.source) << "State(effective_step) carries the new source";
+      seen.push_back(sw);
+    }
+    sim.clear_switches();
+    sim.apply(command(sim, Eigen::Vector3d::Zero(), s.active_source));
+  }
+  ASSERT_EQ(seen.size(), 4U);
+  EXPECT_EQ(seen[0].requested_by, "a");
+  EXPECT_EQ(seen[0].effective_step, 4);
+  EXPECT_EQ(seen[0].previous_source, CommandSource::Expert);
+  EXPECT_EQ(seen[0].requested_step, SourceSelect::kNextStep);
+  EXPECT_EQ(seen[1].requested_by, "b");
+  EXPECT_EQ(seen[1].effective_step, 12);
+  EXPECT_EQ(seen[1].requested_step, 12);
+  EXPECT_EQ(seen[1].previous_source, CommandSource::External);
+  EXPECT_EQ(seen[1].episode_id, 7U);
+  EXPECT_EQ(seen[2].requested_by, "c") << "a selection of the source already active is answered too";
+  EXPECT_EQ(seen[2].previous_source, CommandSource::Snn);
+  EXPECT_EQ(seen[2].source, CommandSource::Snn);
+  EXPECT_EQ(seen[3].requested_by, "d");
+  EXPECT_TRUE(seen[3].late) << "scheduled for step 15, applied at 16";
+  EXPECT_EQ(seen[3].effective_step, 16);
+  EXPECT_FALSE(seen[0].late || seen[1].late || seen[2].late);
+}
+
 // Flies a fixed command pattern and returns every published state's raw bytes of interest.
 std::vector<double> trajectory(PhysicsSim& sim, const EpisodeRequest& r) {
   std::vector<double> out;

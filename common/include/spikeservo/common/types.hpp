@@ -112,6 +112,40 @@ struct SourceSelect {
   std::string requested_by;
 };
 
+// A NodeStatus sample (idl/spikeservo/msg/NodeStatus.idl): what `spikeservo status` and the viewer show.
+struct EndpointReport {
+  std::string topic;
+  bool is_writer = false;
+  std::uint32_t matched = 0;
+};
+
+struct NodeReport {
+  std::string node;
+  std::uint32_t pid = 0;
+  std::string host;
+  std::uint8_t state = 0;  // NodeStatus_Constants::STATE_*
+  std::uint32_t episode_id = 0;
+  std::uint32_t step = 0;
+  double uptime_s = 0.0;
+  std::string detail;
+  std::vector<EndpointReport> endpoints;
+};
+
+// "starting", "idle", "running", "stopping", or "?" for an unknown NodeStatus state.
+std::string_view node_state_name(std::uint8_t state);
+
+// Where physics applied a SourceSelect (docs/architecture.md, "Switching the source at run time").
+struct SourceSwitch {
+  static constexpr std::int64_t kBetweenEpisodes = -1;
+  CommandSource source = CommandSource::Expert;           // active from effective_step on
+  CommandSource previous_source = CommandSource::Expert;  // active before it
+  std::uint32_t episode_id = 0;                // 0: between episodes
+  std::int64_t effective_step = kBetweenEpisodes;  // State(k) is the first with `source` active
+  std::int64_t requested_step = SourceSelect::kNextStep;
+  bool late = false;                           // scheduled for an earlier step than it could be applied at
+  std::string requested_by;
+};
+
 // The camera's 6-D observation o = [q, dx, dy, s, gx, gy] plus detection details (docs/features.md).
 struct FeatureVector {
   std::uint32_t episode_id = 0;

@@ -21,6 +21,7 @@
 #include <spikeservo/msg/SnnTelemetryPubSubTypes.h>
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
+#include <spikeservo/msg/SourceSwitchPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
 #include <array>
@@ -72,7 +73,7 @@ struct TopicSpec {
   std::string_view type;         // IDL type, e.g. "spikeservo::msg::State"
   Scope scope;
   std::string_view writer_role;
-  std::array<std::string_view, 3> reader_roles;  // the first is the usual one; empty = unused
+  std::array<std::string_view, 4> reader_roles;  // the first is the usual one; empty = unused
   std::array<std::string_view, 5> publishers;    // identities granted to publish (secure profile)
 
   [[nodiscard]] bool allows_reader_role(std::string_view role) const;
@@ -89,16 +90,16 @@ namespace topics {
 using namespace ::spikeservo::msg;
 inline constexpr Topic<StatePubSubType> kState{
     {"spikeservo/state", "spikeservo::msg::State", Scope::Worker, qos::kStream,
-     {qos::kLockstep, qos::kRecorder, qos::kStream}, {"physics"}}};
+     {qos::kLockstep, qos::kRecorder, qos::kStream, qos::kViewer}, {"physics"}}};
 inline constexpr Topic<CommandPubSubType> kCommand{
     {"spikeservo/command", "spikeservo::msg::Command", Scope::Worker, qos::kStream,
-     {qos::kLockstep, qos::kRecorder, qos::kStream}, {"expert", "snn_inference"}}};
+     {qos::kLockstep, qos::kRecorder, qos::kStream, qos::kViewer}, {"expert", "snn_inference"}}};
 inline constexpr Topic<FeaturesPubSubType> kFeatures{
     {"spikeservo/features", "spikeservo::msg::Features", Scope::Worker, qos::kStream,
-     {qos::kLockstep, qos::kRecorder, qos::kStream}, {"camera"}}};
+     {qos::kLockstep, qos::kRecorder, qos::kStream, qos::kViewer}, {"camera"}}};
 inline constexpr Topic<SnnTelemetryPubSubType> kSnnTelemetry{
     {"spikeservo/snn_telemetry", "spikeservo::msg::SnnTelemetry", Scope::Worker, qos::kStream,
-     {qos::kRecorder, qos::kStream}, {"snn_inference"}}};
+     {qos::kRecorder, qos::kStream, qos::kViewer}, {"snn_inference"}}};
 // Physics is its only reader; a requester knows physics has a request when physics's
 // EpisodeStatus(STARTED) for its id arrives (the episode client).
 inline constexpr Topic<EpisodeRequestPubSubType> kEpisodeRequest{
@@ -109,7 +110,11 @@ inline constexpr Topic<EpisodeStatusPubSubType> kEpisodeStatus{
      {qos::kEvents}, {"physics"}}};
 inline constexpr Topic<SourceSelectPubSubType> kSourceSelect{
     {"spikeservo/source_select", "spikeservo::msg::SourceSelect", Scope::Worker, qos::kLatched,
-     {qos::kLatched}, {"cli"}}};
+     {qos::kLatched}, {"cli", "viewer"}}};
+// Physics's answer to each SourceSelect it applied: the episode and step it took effect at.
+inline constexpr Topic<SourceSwitchPubSubType> kSourceSwitch{
+    {"spikeservo/source_switch", "spikeservo::msg::SourceSwitch", Scope::Worker, qos::kEvents,
+     {qos::kEvents}, {"physics"}}};
 inline constexpr Topic<CameraImagePubSubType> kCameraImage{
     {"spikeservo/camera_image", "spikeservo::msg::CameraImage", Scope::Worker, qos::kLatched,
      {qos::kLatched, qos::kViewer}, {"camera"}}};

@@ -12,6 +12,8 @@
 #include <spikeservo/msg/SnnTelemetry.h>
 #include <spikeservo/msg/SnnWeights.h>
 #include <spikeservo/msg/SourceSelect.h>
+#include <spikeservo/msg/SourceSwitch.h>
+#include <spikeservo/msg/NodeStatus.h>
 #include <spikeservo/msg/State.h>
 
 #include <optional>
@@ -38,6 +40,12 @@ std::optional<EpisodeStatus> from_msg(const spikeservo::msg::EpisodeStatus& m);
 
 spikeservo::msg::SourceSelect to_msg(const SourceSelect& s);
 std::optional<SourceSelect> from_msg(const spikeservo::msg::SourceSelect& m);
+
+NodeReport from_msg(const spikeservo::msg::NodeStatus& m);
+
+spikeservo::msg::SourceSwitch to_msg(const SourceSwitch& s);
+// nullopt when a source value is unknown or a step is below -1.
+std::optional<SourceSwitch> from_msg(const spikeservo::msg::SourceSwitch& m);
 
 spikeservo::msg::Features to_msg(const FeatureVector& f);
 FeatureVector from_msg(const spikeservo::msg::Features& m);

@@ -15,25 +15,11 @@
 
 namespace spikeservo::cli {
 
-struct EndpointReport {
-  std::string topic;
-  bool is_writer = false;
-  std::uint32_t matched = 0;
-};
+// NodeStatus samples as domain types (common/types.hpp).
+using spikeservo::EndpointReport;
+using spikeservo::NodeReport;
 
-struct NodeReport {
-  std::string node;
-  std::uint32_t pid = 0;
-  std::string host;
-  std::uint8_t state = 0;  // NodeStatus_Constants::STATE_*
-  std::uint32_t episode_id = 0;
-  std::uint32_t step = 0;
-  double uptime_s = 0.0;
-  std::string detail;
-  std::vector<EndpointReport> endpoints;
-};
-
-std::string_view node_state_name(std::uint8_t state);
+using spikeservo::node_state_name;
 
 // What keeps `wanted` from being a connected service set: nodes not seen, and endpoints that have
 // matched fewer peers than the other wanted nodes offer on that topic. Empty = ready.
@@ -56,11 +42,6 @@ struct EpisodeSummaryInput {
 // missed_deadlines, rejected_commands, and context (seed, source, reason, timing).
 nlohmann::ordered_json episode_summary(const EpisodeSummaryInput& in);
 
-// One line of `spikeservo episode --record`: a State with every number at full precision (it
-// parses back to the same doubles), under the names the Python environments' info uses: episode_id,
-// step, sim_time_s, p_W, v_W, q_WB (w, x, y, z), omega_B, applied_v_W, active_source, terminal,
-// crashed, out_of_bounds, watchdog.
-nlohmann::ordered_json state_record_json(const VehicleState& s);
 
 // `spikeservo episode --actions FILE`: a CSV with the header vx,vy,vz and one row per step (row k
 // answers State(k)) [m/s, world frame]. Throws std::invalid_argument naming the file and line for a

@@ -6,6 +6,7 @@
 //   while (running()) {
 //     submit_source_select(...)        // any selections that arrived
 //     publish(begin_step())            // State(k), with the source that must answer it
+//     publish(switches()); clear_switches()  // where the selections took effect
 //     apply(command) or apply_watchdog(cause)
 //   }
 //   publish(state())                   // terminal State (terminal = true)
@@ -85,6 +86,10 @@ class PhysicsSim {
   [[nodiscard]] CommandSource latched_source() const { return latched_; }
   [[nodiscard]] EpisodeStatus finish_status() const { return status_; }
   [[nodiscard]] std::uint32_t late_selections() const { return late_selections_; }
+  // The selections applied since the last clear_switches(), in order: where each took effect.
+  // The node publishes them (SourceSwitch) after submit_source_select() and begin_step().
+  [[nodiscard]] const std::vector<SourceSwitch>& switches() const { return switches_; }
+  void clear_switches() { switches_.clear(); }
   [[nodiscard]] const PhysicsConfig& config() const { return config_; }
 
  private:
@@ -92,6 +97,9 @@ class PhysicsSim {
   void finish(EpisodeOutcome outcome, std::string reason);
   void fill_state();
   void apply_due_selections();
+  void note_switch(const SourceSelect& select, CommandSource previous, std::uint32_t episode_id, std::int64_t step,
+                   bool late);
+  static constexpr std::size_t kMaxPendingSwitches = 16;
 
   const WorldConfig& world_;
   const PhysicsConfig& config_;
@@ -109,6 +117,7 @@ class PhysicsSim {
   CommandSource active_ = CommandSource::Expert;
   CommandSource latched_ = CommandSource::Expert;
   std::vector<SourceSelect> pending_;
+  std::vector<SourceSwitch> switches_;
   bool schedule_overridden_ = false;     // a selection took effect this episode: the schedule no longer applies
   std::uint32_t consecutive_missed_ = 0;  // lockstep deadlines missed in a row
   std::uint32_t late_selections_ = 0;

@@ -1,0 +1,10 @@
+# Live viewer (services/viewer): a Foxglove WebSocket server for the running system (docs/viewer.md).
+address: 127.0.0.1            # this machine only; another address is an explicit choice (docs/viewer.md)
+port: 8765                    # foxglove_bridge's default
+image_rate_hz: 10             # camera frames per second, at most (0 = none)
+stream_rate_hz: 30            # state, command, features, telemetry: messages per channel and second, at most
+scene_rate_hz: 10             # 3-D scene and transform updates per second, at most
+jpeg_quality: 80
+max_trajectory_points: 2000
+trajectory_spacing_m: 0.005
+max_client_backlog_kib: 4096  # a client that falls this far behind misses messages; the flight never waits

@@ -1,0 +1,348 @@
+#include "viewer_node.hpp"
+
+#include "node/camera_image_frame.hpp"
+#include "spikeservo/common/worker_namespace.hpp"
+#include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_runtime.hpp"
+#include "spikeservo/dds/node_status_reporter.hpp"
+#include "spikeservo/dds/source_selector.hpp"
+#include "spikeservo/dds/topics.hpp"
+#include "spikeservo/dds/wait_set.hpp"
+#include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/viewer/viewer_hub.hpp"
+
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+
+namespace spikeservo::viewer {
+namespace {
+
+namespace wire = spikeservo::msg;
+using Clock = std::chrono::steady_clock;
+
+std::uint64_t wall_ns() {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+}
+
+ViewerTopicNames topic_names() {
+  namespace t = dds::topics;
+  return {std::string(t::kState.spec.name),         std::string(t::kCommand.spec.name),
+          std::string(t::kFeatures.spec.name),      std::string(t::kSnnTelemetry.spec.name),
+          std::string(t::kEpisodeStatus.spec.name), std::string(t::kSourceSwitch.spec.name),
+          std::string(t::kCameraImage.spec.name),   std::string(t::kNodeStatus.spec.name),
+          std::string(t::kSourceSelect.spec.name)};
+}
+
+// A reader that exists only while a client watches what it feeds: created when a channel made
+// from it gets a subscriber, removed a while after the last one left.
+template <class PubSubType>
+struct OnDemand {
+  std::optional<dds::Reader<PubSubType>> reader;
+  Clock::time_point unwatched_since{};
+  template <class Topic>
+  void sync(bool watched, dds::Participant& p, const Topic& topic, const std::string& ns, std::string_view role) {
+    const auto now = Clock::now();
+    if (watched) {
+      if (!reader) reader.emplace(p, topic, ns, role);
+      unwatched_since = {};
+    } else if (reader) {
+      if (unwatched_since == Clock::time_point{}) unwatched_since = now;
+      if (now - unwatched_since > kLinger) reader.reset();
+    }
+  }
+  static constexpr std::chrono::seconds kLinger{2};  // a client that re-subscribes at once keeps its reader
+};
+
+// One worker namespace's readers. The per-step ones exist only while watched, and are drained at
+// twice the stream rate instead of waking the viewer for every sample. They use the viewer QoS
+// role (best effort, newest only): a viewer never holds a writer back, and a reliable State reader
+// cost the viewer ~5 times the CPU per sample of a best-effort one (docs/viewer.md), which a
+// lockstep on two cores pays for. The path is drawn from the States it samples.
+struct Space {
+  Space(dds::Participant& p, const std::string& ns, bool control)
+      : episode_status(p, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents) {
+    if (control) {
+      selector.emplace(p, ns);
+    } else {
+      switches.emplace(p, dds::topics::kSourceSwitch, ns, dds::qos::kEvents);
+    }
+  }
+  void attach(dds::WaitSet& ws) {
+    ws.attach(episode_status.data_condition()).attach(selector ? selector->switch_condition() : switches->data_condition());
+  }
+  void sync(dds::Participant& p, const std::string& ns, const ViewerHub& hub) {
+    state.sync(hub.watched(ns, Feed::State), p, dds::topics::kState, ns, dds::qos::kViewer);
+    command.sync(hub.watched(ns, Feed::Command), p, dds::topics::kCommand, ns, dds::qos::kViewer);
+    features.sync(hub.watched(ns, Feed::Features), p, dds::topics::kFeatures, ns, dds::qos::kViewer);
+    telemetry.sync(hub.watched(ns, Feed::Telemetry), p, dds::topics::kSnnTelemetry, ns, dds::qos::kViewer);
+    image.sync(hub.watched(ns, Feed::Image), p, dds::topics::kCameraImage, ns, dds::qos::kViewer);
+  }
+  OnDemand<wire::StatePubSubType> state;
+  OnDemand<wire::CommandPubSubType> command;
+  OnDemand<wire::FeaturesPubSubType> features;
+  OnDemand<wire::SnnTelemetryPubSubType> telemetry;
+  OnDemand<wire::CameraImagePubSubType> image;
+  dds::Reader<wire::EpisodeStatusPubSubType> episode_status;
+  std::optional<dds::SourceSelector> selector;                        // --allow-control
+  std::optional<dds::Reader<wire::SourceSwitchPubSubType>> switches;  // otherwise
+};
+
+class ViewerNode {
+ public:
+  ViewerNode(dds::NodeRuntime& rt, const ViewerConfig& cfg, const WorldConfig& world, bool allow_control)
+      : shutdown_(*rt.shutdown),
+        cfg_(cfg),
+        allow_control_(allow_control),
+        participant_(rt.participant),
+        node_status_reader_(participant_, dds::topics::kNodeStatus, {}, dds::qos::kLatched),
+        reporter_(participant_, rt.node),
+        server_(server_options(cfg, allow_control), [this](const ClientMessage& m) { queue(m); }),
+        hub_(cfg, world, topic_names(), server_) {
+    reporter_.track(node_status_reader_);
+    ws_.attach(shutdown_.guard()).attach(wake_).attach(node_status_reader_.data_condition());
+    add_namespace(rt.ns);
+    spdlog::info("viewer: Foxglove WebSocket server on ws://{}:{} ({}); client control {}", cfg.address, server_.port(),
+                 kFoxgloveSubprotocol, allow_control ? "allowed" : "refused");
+  }
+
+  void run() {
+    reporter_.set_state(dds::NodeState::Running);
+    while (!shutdown_.requested()) {
+      // Lifecycle topics and client messages wake the loop; per-step topics are polled.
+      ws_.wait(poll_period_);
+      wake_.set_trigger_value(false);
+      const std::uint64_t now = wall_ns();
+      drain_node_status(now);
+      for (auto& [ns, sp] : spaces_) {
+        sp->sync(participant_, ns, hub_);
+        drain(ns, *sp, now);
+      }
+      handle_client_messages();
+      expire_requests();
+      const auto st = server_.stats();
+      reporter_.set_detail(fmt::format("port={} clients={} sent={} dropped={} namespaces={}", server_.port(), st.clients_now,
+                                       st.frames_sent, st.frames_dropped, spaces_.size()));
+      reporter_.publish_if_due();
+    }
+    reporter_.set_state(dds::NodeState::Stopping);
+    reporter_.publish_now();
+    const auto st = server_.stats();
+    spdlog::info("viewer: shutting down after {} clients, {} messages sent, {} missed by slow clients", st.clients_seen,
+                 st.frames_sent, st.frames_dropped);
+  }
+
+ private:
+  struct Request {
+    ClientId client = 0;
+    std::string ns;
+    Clock::time_point deadline;
+  };
+
+  static FoxgloveServerOptions server_options(const ViewerConfig& cfg, bool allow_control) {
+    FoxgloveServerOptions o;
+    o.address = cfg.address;
+    o.port = static_cast<std::uint16_t>(cfg.port);
+    o.client_publish = allow_control;
+    o.max_client_backlog_bytes = static_cast<std::size_t>(cfg.max_client_backlog_kib) * 1024U;
+    return o;
+  }
+
+  void add_namespace(const std::string& ns) {
+    if (spaces_.count(ns) != 0) return;
+    auto sp = std::make_unique<Space>(participant_, ns, allow_control_);
+    sp->attach(ws_);
+    hub_.add_namespace(ns);
+    spdlog::info("viewer: showing namespace '{}'", ns);
+    spaces_.emplace(ns, std::move(sp));
+  }
+
+  void drain_node_status(std::uint64_t now) {
+    wire::NodeStatus m;
+    while (node_status_reader_.take(m)) {
+      const NodeReport n = msgs::from_msg(m);
+      // A worker's physics names its namespace: its topics get channels from then on.
+      const std::string_view node = n.node;
+      if (node == "physics" || (node.size() > 8 && node.substr(node.size() - 8) == "/physics")) {
+        add_namespace(std::string(namespace_of(node)));
+      }
+      hub_.on_node_status(n, now);
+    }
+  }
+
+  void drain(const std::string& ns, Space& sp, std::uint64_t now) {
+    while (sp.state.reader && sp.state.reader->take(state_msg_)) {
+      if (auto s = msgs::from_msg(state_msg_)) hub_.on_state(ns, *s, now);
+    }
+    wire::Command c;
+    while (sp.command.reader && sp.command.reader->take(c)) {
+      if (auto v = msgs::from_msg(c)) hub_.on_command(ns, *v, now);
+    }
+    wire::Features f;
+    while (sp.features.reader && sp.features.reader->take(f)) hub_.on_features(ns, msgs::from_msg(f), now);
+    wire::SnnTelemetry t;
+    while (sp.telemetry.reader && sp.telemetry.reader->take(t)) hub_.on_telemetry(ns, msgs::from_msg(t), now);
+    wire::EpisodeStatus e;
+    while (sp.episode_status.take(e)) {
+      if (auto s = msgs::from_msg(e)) hub_.on_episode_status(ns, *s, now);
+    }
+    while (sp.image.reader && sp.image.reader->take(image_msg_)) {
+      if (!hub_.image_due(ns, now)) continue;
+      try {
+        const cv::Mat annotated = evaluator::annotated_camera_image(image_msg_);
+        jpeg_.clear();
+        cv::imencode(".jpg", annotated, jpeg_, {cv::IMWRITE_JPEG_QUALITY, cfg_.jpeg_quality});
+        hub_.on_camera_jpeg(ns, jpeg_, now);
+      } catch (const std::exception& ex) {
+        spdlog::warn("viewer: skipping a camera image: {}", ex.what());
+      }
+    }
+    const auto on_switch = [&](const SourceSwitch& s) {
+      hub_.on_source_switch(ns, s, now);
+      auto it = requests_.find(s.requested_by);
+      if (it == requests_.end()) return;
+      server_.send_status(it->second.client, StatusLevel::Info, describe(s));
+      requests_.erase(it);
+    };
+    if (sp.selector) {
+      sp.selector->take_switches(on_switch);
+    } else {
+      wire::SourceSwitch m;
+      while (sp.switches->take(m)) {
+        if (auto s = msgs::from_msg(m)) on_switch(*s);
+      }
+    }
+  }
+
+  static std::string describe(const SourceSwitch& s) {
+    if (s.episode_id == 0) {
+      return fmt::format("source {} selected between episodes: the next episode that names no source starts with it",
+                         to_string(s.source));
+    }
+    return fmt::format("source {} -> {} at step {} of episode {}{}", to_string(s.previous_source), to_string(s.source),
+                       s.effective_step, s.episode_id, s.late ? " (late: it was scheduled earlier)" : "");
+  }
+
+  // Called on the server's thread: handled on this one, where the DDS writers live.
+  void queue(const ClientMessage& m) {
+    {
+      std::lock_guard<std::mutex> lock(inbox_mutex_);
+      if (inbox_.size() >= 64) return;  // a client flooding requests loses the excess
+      inbox_.push_back(m);
+    }
+    wake_.set_trigger_value(true);
+  }
+
+  void handle_client_messages() {
+    std::deque<ClientMessage> batch;
+    {
+      std::lock_guard<std::mutex> lock(inbox_mutex_);
+      batch.swap(inbox_);
+    }
+    for (const ClientMessage& m : batch) handle(m);
+  }
+
+  void handle(const ClientMessage& m) {
+    if (!allow_control_) {
+      server_.send_status(m.client, StatusLevel::Error, "refused: this viewer was started without --allow-control");
+      return;
+    }
+    const std::string select_name(dds::topics::kSourceSelect.spec.name);
+    const Space* target = nullptr;
+    std::string ns;
+    for (auto& [name, sp] : spaces_) {
+      if (m.topic == channel_topic(name, select_name)) {
+        target = sp.get();
+        ns = name;
+      }
+    }
+    if (target == nullptr) {
+      server_.send_status(m.client, StatusLevel::Error,
+                          fmt::format("refused: clients may publish only a SourceSelect, on {} (or /<namespace>/{})",
+                                      channel_topic("", select_name), select_name));
+      return;
+    }
+    if (m.encoding != "json") {
+      server_.send_status(m.client, StatusLevel::Error, "refused: a SourceSelect must be JSON-encoded");
+      return;
+    }
+    auto parsed = parse_source_select(m.payload);
+    if (auto* why = std::get_if<std::string>(&parsed)) {
+      server_.send_status(m.client, StatusLevel::Error, "refused: " + *why);
+      return;
+    }
+    SourceSelect sel = std::get<SourceSelect>(parsed);
+    sel.requested_by = dds::SourceSelector::unique_tag(fmt::format("viewer client {}", m.client));
+    auto& selector = *spaces_.at(ns)->selector;
+    if (!selector.physics_matched()) {
+      server_.send_status(m.client, StatusLevel::Error,
+                          fmt::format("refused: no physics is running in namespace '{}'", ns));
+      return;
+    }
+    selector.send(sel);
+    if (sel.effective_step != SourceSelect::kNextStep) {
+      server_.send_status(m.client, StatusLevel::Info,
+                          fmt::format("source {} scheduled at step {}", to_string(sel.source), sel.effective_step));
+    }
+    requests_[sel.requested_by] = {m.client, ns, Clock::now() + kAnswerTimeout};
+    spdlog::info("viewer: client {} selects {} in namespace '{}'", m.client, to_string(sel.source), ns);
+  }
+
+  void expire_requests() {
+    const auto now = Clock::now();
+    for (auto it = requests_.begin(); it != requests_.end();) {
+      // A scheduled selection may be applied much later; only a next-step one must be answered soon.
+      if (now > it->second.deadline) {
+        server_.send_status(it->second.client, StatusLevel::Warning,
+                            "physics has not reported applying the selection yet (is an episode waiting to start?)");
+        it = requests_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  static constexpr std::chrono::seconds kAnswerTimeout{5};
+
+  dds::ShutdownSignal& shutdown_;
+  const ViewerConfig& cfg_;
+  const bool allow_control_;
+  // Half the stream period: the per-step topics are drained about twice per message sent.
+  const std::chrono::nanoseconds poll_period_{static_cast<std::int64_t>(0.5e9 / cfg_.stream_rate_hz)};
+  dds::Participant participant_;
+  dds::Reader<wire::NodeStatusPubSubType> node_status_reader_;
+  dds::NodeStatusReporter reporter_;
+  eprosima::fastdds::dds::GuardCondition wake_;
+  dds::WaitSet ws_;
+  FoxgloveServer server_;
+  ViewerHub hub_;
+  std::map<std::string, std::unique_ptr<Space>> spaces_;
+  std::mutex inbox_mutex_;
+  std::deque<ClientMessage> inbox_;
+  std::map<std::string, Request> requests_;
+  wire::State state_msg_;
+  wire::CameraImage image_msg_;
+  std::vector<std::uint8_t> jpeg_;
+};
+
+}  // namespace
+
+int run_viewer_node(const ViewerOptions& options) {
+  const auto world = options.service.load_world();
+  const auto cfg = options.service.load_config<ViewerConfig>();
+  if (options.service.print_config_if_requested(cfg)) return 0;
+  dds::NodeRuntime rt = dds::make_node_runtime(options.service);
+  ViewerNode node(rt, cfg, world, options.allow_control);
+  node.run();
+  return 0;
+}
+
+}  // namespace spikeservo::viewer

@@ -1,0 +1,84 @@
+// The live viewer with the real services, checked by a client no one here wrote: Foxglove's
+// @foxglove/ws-protocol client (tests/viewer_client, installed by deploy/setup.sh from its
+// committed lockfile), during a lockstep episode started by `spikeservo episode`.
+
+#include "spikeservo/testing/service_set.hpp"
+#include "spikeservo/testing/subprocess.hpp"
+#include "spikeservo/testing/temp_dir.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <iostream>
+#include <regex>
+
+namespace spikeservo {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::ServiceSet;
+
+std::filesystem::path client_dir() { return ServiceSet::source_dir() / "tests" / "viewer_client"; }
+
+// The port the viewer reports in its log (it listens on any free one here).
+int viewer_port(const ServiceSet& services) {
+  const std::regex re(R"(ws://127\.0\.0\.1:(\d+))");
+  for (int i = 0; i < 200; ++i) {
+    std::smatch m;
+    const std::string log = services.log("viewer");
+    if (std::regex_search(log, m, re)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(100ms);
+  }
+  return 0;
+}
+
+// Starts physics (paced to 100 steps/s, so that a 300-step episode lasts seconds), the camera,
+// the expert and the viewer, then runs the client's checks; returns its JSON line.
+nlohmann::json run_client(bool allow_control) {
+  if (!std::filesystem::exists(client_dir() / "node_modules" / "@foxglove" / "ws-protocol")) {
+    ADD_FAILURE() << "the viewer's test client is not installed: run deploy/setup.sh (npm ci in tests/viewer_client)";
+    return {};
+  }
+  ServiceSet services({"physics", "expert", "camera", "viewer"},
+                      {{"physics", "--set lockstep.max_steps_per_s=100"},
+                       {"viewer", std::string("--set port=0") + (allow_control ? " --allow-control" : "")}});
+  EXPECT_TRUE(services.ok()) << services.up_result().out << services.up_result().err;
+  if (!services.ok()) return {};
+  const int port = viewer_port(services);
+  EXPECT_GT(port, 0) << services.log("viewer");
+  testing::TempDir work("spikeservo-viewer");
+  const std::string cmd = services.env_prefix() + " node " + (client_dir() / "check_viewer.mjs").string() +
+                          " --url ws://127.0.0.1:" + std::to_string(port) + " --cli " +
+                          (ServiceSet::build_dir() / "bin" / "spikeservo").string() + " --work " + work.path().string() +
+                          " --control " + (allow_control ? "allowed" : "refused") + " --steps 300";
+  const auto r = testing::run_command(cmd, 240s);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err << "\n--- viewer log\n" << services.log("viewer");
+  try {
+    return nlohmann::json::parse(r.out.substr(r.out.rfind('{')));
+  } catch (const std::exception&) {
+    ADD_FAILURE() << "the client printed no result: " << r.out << r.err;
+    return {};
+  }
+}
+
+TEST(ViewerTest, FoxglovesClientSeesEveryChannelTheFlightAndASwitchThatTookEffectAtAStep) {
+  const auto j = run_client(/*allow_control=*/true);
+  std::cout << "client: " << j.dump() << std::endl;
+  ASSERT_FALSE(j.is_null());
+  EXPECT_GE(j["compared"].get<int>(), 2) << j.dump();
+  EXPECT_GT(j["images"].get<int>(), 0) << j.dump();
+  ASSERT_TRUE(j["effective_step"].is_number()) << j.dump();
+  EXPECT_GE(j["effective_step"].get<int>(), 60);
+  EXPECT_GT(j["stalled_client_channels"].get<int>(), 0) << "the stalled client had subscribed";
+}
+
+TEST(ViewerTest, WithoutAllowControlAClientsSourceSelectIsRefusedAndTheSourceStays) {
+  const auto j = run_client(/*allow_control=*/false);
+  std::cout << "client: " << j.dump() << std::endl;
+  ASSERT_FALSE(j.is_null());
+  EXPECT_TRUE(j["effective_step"].is_null()) << j.dump();
+}
+
+}  // namespace
+}  // namespace spikeservo
