@@ -70,6 +70,8 @@ client=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/tests/viewer_client
 if [ ! -f "$client/node_modules/.package-lock.json" ] ||
    [ "$client/package-lock.json" -nt "$client/node_modules/.package-lock.json" ]; then
   echo "setup: npm ci in tests/viewer_client"
-  (cd "$client" && npm ci --no-audit --no-fund --loglevel=error)
+  # Only viewer_test needs it; it then fails with a message naming this step.
+  (cd "$client" && npm ci --no-audit --no-fund --loglevel=error) ||
+    echo "setup: WARNING: npm ci in tests/viewer_client failed; viewer_test will fail until it succeeds" >&2
 fi
 echo "setup: done"

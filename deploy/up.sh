@@ -80,10 +80,15 @@ if [ "$workers" -gt 1 ]; then
   # The learner drives the N workers.
   export SPIKESERVO_ARGS_SNN_LEARNER="--workers $workers ${SPIKESERVO_ARGS_SNN_LEARNER:-}"
   # Each worker is this script again in its namespace and run directory, with its placement; the
-  # discovery server (first) and the learner (last) run once, here.
+  # discovery server (first), the learner and the viewer (last) run once, here.
+  # The viewer runs once too: it shows every namespace whose physics reports NodeStatus.
   worker_services=() learner=()
   for svc in "${services[@]}"; do
-    case "$svc" in discovery) ;; snn_learner) learner=(snn_learner) ;; *) worker_services+=("$svc") ;; esac
+    case "$svc" in
+      discovery) ;;
+      snn_learner|viewer) learner+=("$svc") ;;
+      *) worker_services+=("$svc") ;;
+    esac
   done
   [ ${#worker_services[@]} -gt 0 ] || die "--workers $workers needs a worker service to start (physics, camera, expert, snn_inference)"
   mkdir -p "$run_dir"

@@ -1,7 +1,8 @@
 // Another vendor's DDS against the real services: a Cyclone DDS C client (tests/interop), its
 // types generated from idl/ by Cyclone's idlc, on the spikeservo_loopback_udp profile, as
-// docs/interop.md tells a foreign user to join. Every value it decodes is checked against the
-// in-process harness flying the same request, bit for bit.
+// docs/interop.md tells a foreign user to join. The positions it decodes (the terminal State's,
+// and EpisodeStatus's final one) are checked bit for bit against the in-process harness flying the
+// same request, and every State of the episode must arrive.
 
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/dds/endpoints.hpp"

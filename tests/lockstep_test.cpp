@@ -429,6 +429,44 @@ TEST_F(LockstepTest, SelectPrintsTheEpisodeAndStepAtWhichPhysicsAppliedTheSwitch
   std::filesystem::remove_all(dir);
 }
 
+// A foreign reader on episode_request (and a foreign writer on episode_status) satisfy every wait
+// the CLI makes before its request, while no physics runs: the request is written, acknowledged
+// by the foreigner, and lost to physics. The CLI writes it again until physics reports the
+// episode; physics, started afterwards, flies it once.
+TEST_F(LockstepTest, ARequestThatOnlyAForeignReaderAcknowledgedIsWrittenAgainUntilPhysicsStartsIt) {
+  ServiceSet services({"expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  dds::ParticipantOptions o;
+  o.domain_id = services.domain();
+  o.name = "foreign";
+  dds::Participant foreign(o);
+  dds::Reader<wire::EpisodeRequestPubSubType> foreign_requests(foreign, "rt/spikeservo/episode_request", "request");
+  dds::Writer<wire::EpisodeStatusPubSubType> foreign_status(foreign, "rt/spikeservo/episode_status", "events");
+  auto flight = std::async(std::launch::async, [&] {
+    return services.cli("episode --steps 50 --seed 6 --episode-id 7070 --set start_timeout_s=90");
+  });
+  dds::WaitSet ws;
+  ws.attach(foreign_requests.data_condition());
+  wire::EpisodeRequest seen;
+  bool got = false;
+  for (auto deadline = std::chrono::steady_clock::now() + 60s; !got && std::chrono::steady_clock::now() < deadline;) {
+    ws.wait(100ms);
+    while (foreign_requests.take(seen)) got = got || seen.episode_id() == 7070;
+  }
+  ASSERT_TRUE(got) << "the CLI never wrote its request";
+  const auto up = services.up({"physics"});
+  ASSERT_EQ(up.exit_code, 0) << up.err;
+  const auto j = parse_line(flight.get());
+  EXPECT_EQ(j["episode"], 7070);
+  EXPECT_EQ(j["status"], "completed");
+  EXPECT_EQ(j["steps"], 50);
+  EXPECT_THAT(services.log("physics"), HasSubstr("episode 7070 started"));
+  const std::string log = services.log("physics");
+  std::size_t starts = 0;
+  for (auto at = log.find("episode 7070 started"); at != std::string::npos; at = log.find("episode 7070 started", at + 1)) ++starts;
+  EXPECT_EQ(starts, 1U) << "the repeats of a request physics started are ignored";
+}
+
 TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {
   ServiceSet services({"physics", "expert"});
   ASSERT_TRUE(services.ok()) << services.up_result().err;

@@ -33,7 +33,7 @@ int viewer_port(const ServiceSet& services) {
   return 0;
 }
 
-// Starts physics (paced to 100 steps/s, so that a 300-step episode lasts seconds), the camera,
+// Starts physics (paced to 100 steps/s, so that a 600-step episode lasts seconds), the camera,
 // the expert and the viewer, then runs the client's checks; returns its JSON line.
 nlohmann::json run_client(bool allow_control) {
   if (!std::filesystem::exists(client_dir() / "node_modules" / "@foxglove" / "ws-protocol")) {
@@ -51,7 +51,7 @@ nlohmann::json run_client(bool allow_control) {
   const std::string cmd = services.env_prefix() + " node " + (client_dir() / "check_viewer.mjs").string() +
                           " --url ws://127.0.0.1:" + std::to_string(port) + " --cli " +
                           (ServiceSet::build_dir() / "bin" / "spikeservo").string() + " --work " + work.path().string() +
-                          " --control " + (allow_control ? "allowed" : "refused") + " --steps 300";
+                          " --control " + (allow_control ? "allowed" : "refused") + " --steps 600";
   const auto r = testing::run_command(cmd, 240s);
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err << "\n--- viewer log\n" << services.log("viewer");
   try {

@@ -36,6 +36,29 @@ TEST(EpisodeProgress, StartedThenFinishedThenEverySampleEndsFinished) {
   EXPECT_EQ(p.finished()->episode_id, 7U);
 }
 
+TEST(EpisodeProgress, TheRequestIsDueAgainEverySecondUntilPhysicsReportsIt) {
+  const Clock::time_point t0{};
+  EpisodeProgress p;
+  p.begin(7, t0, kLimits);
+  EXPECT_FALSE(p.resend_due(t0 + 999ms));
+  EXPECT_EQ(p.deadline(), t0 + 1s) << "a waiting requester wakes for the resend";
+  EXPECT_TRUE(p.resend_due(t0 + 1s));
+  EXPECT_FALSE(p.resend_due(t0 + 1500ms)) << "once per period";
+  EXPECT_TRUE(p.resend_due(t0 + 2100ms));
+  p.on_status(status(8, EpisodeEvent::Started), t0 + 2200ms);
+  EXPECT_TRUE(p.resend_due(t0 + 3200ms)) << "another episode's STARTED is not ours";
+  p.on_status(status(7, EpisodeEvent::Started), t0 + 3300ms);
+  EXPECT_FALSE(p.resend_due(t0 + 10s)) << "started: never again";
+  EXPECT_EQ(p.deadline(), t0 + 3300ms + 40s);
+  EpisodeProgress rejected;
+  rejected.begin(9, t0, kLimits);
+  rejected.on_status(status(9, EpisodeEvent::Finished), t0 + 100ms);  // FINISHED without STARTED (rejected)
+  EXPECT_FALSE(rejected.resend_due(t0 + 5s));
+  EpisodeProgress never;
+  never.begin(10, t0, {20s, 40s, 2s, Clock::duration::zero()});
+  EXPECT_FALSE(never.resend_due(t0 + 10s)) << "a zero period turns resending off";
+}
+
 TEST(EpisodeProgress, TheGraceEndsCollectingWithTheStatusEvenIfSamplesAreMissing) {
   const Clock::time_point t0{};
   EpisodeProgress p;

@@ -70,7 +70,7 @@ for t in json.loads(sys.argv[1]):
 t=rt/spikeservo
 $learner_requests && publish[snn_learner]+=" $t/episode_request rt/*/spikeservo/episode_request"
 $operator_weights && publish[cli]+=" $t/snn_weights"
-granted=(physics camera expert snn_inference snn_learner cli)
+granted=(physics camera expert snn_inference snn_learner viewer cli)
 for id in "${extra_identities[@]}"; do
   [[ "$id" =~ ^[a-z0-9_]+$ ]] || die "identity names are [a-z0-9_]+, not '$id'"
   [[ " ${granted[*]} ca governance permissions " != *" $id "* ]] ||

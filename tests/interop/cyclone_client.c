@@ -107,7 +107,6 @@ static int episode(dds_entity_t pp, int argc, char** argv) {
   wait_matched(status_reader, 0, "the EpisodeStatus reader");
   wait_matched(request_writer, 1, "the EpisodeRequest writer");
   if (external) wait_matched(command_writer, 1, "the Command writer");
-  dds_sleepfor(DDS_MSECS(500)); /* physics's side of the match completes a moment later */
 
   spikeservo_msg_EpisodeRequest r;
   memset(&r, 0, sizeof r);
@@ -119,6 +118,7 @@ static int episode(dds_entity_t pp, int argc, char** argv) {
   r.num_steps = steps;
   r.source = external ? SOURCE_EXTERNAL : SOURCE_EXPERT;
   if (dds_write(request_writer, &r) < 0) fail("cannot write the EpisodeRequest");
+  dds_time_t last_request = dds_time();
 
   uint32_t states = 0, external_steps = 0, last_step = 0;
   int terminal_seen = 0, finished = 0;
@@ -163,6 +163,13 @@ static int episode(dds_entity_t pp, int argc, char** argv) {
         finished = 1;
         done = *e;
       }
+    }
+    /* The request is volatile: written before physics matched it, it is lost. As docs/interop.md
+     * says, write it again every second until the episode shows up; physics ignores a repeat of
+     * the episode it started last. */
+    if (states == 0 && !finished && dds_time() - last_request > DDS_SECS(1)) {
+      if (dds_write(request_writer, &r) < 0) fail("cannot write the EpisodeRequest again");
+      last_request = dds_time();
     }
     if (!got) dds_sleepfor(DDS_MSECS(1));
   }

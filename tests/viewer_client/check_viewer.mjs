@@ -71,7 +71,7 @@ function stalledClient() {
 function runEpisode() {
   const actions = join(work, "actions.csv");
   const rows = ["vx,vy,vz"];
-  for (let k = 0; k < steps; ++k) rows.push("0.2,0,0");
+  for (let k = 0; k < steps; ++k) rows.push("0.05,0,0"); // 1.2 m in 600 steps: never into the board
   writeFileSync(actions, rows.join("\n") + "\n");
   const record = join(work, "record.jsonl");
   return new Promise((resolve) => {

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <random>
 
 namespace spikeservo::dds {
 
@@ -17,8 +18,11 @@ SourceSelector::SourceSelector(Participant& participant, std::string_view ns)
       switch_reader_(participant, topics::kSourceSwitch, ns, qos::kEvents) {}
 
 std::string SourceSelector::unique_tag(std::string_view who) {
+  // pid and counter tell this process's requests apart; the nonce, a reused pid's from an earlier
+  // process's answers still in the events history.
+  static const std::uint32_t nonce = std::random_device{}();
   static std::atomic<std::uint32_t> next{1};
-  return fmt::format("{}:pid {} #{}", who, getpid(), next.fetch_add(1));
+  return fmt::format("{}:pid {} {:08x} #{}", who, getpid(), nonce, next.fetch_add(1));
 }
 
 bool SourceSelector::physics_matched() const {

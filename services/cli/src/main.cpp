@@ -23,6 +23,7 @@
 #include "spikeservo/harness/in_process_training.hpp"
 #include "spikeservo/dds/shutdown_signal.hpp"
 #include "spikeservo/common/domain_json.hpp"
+#include "spikeservo/common/episode_progress.hpp"
 #include "spikeservo/dds/source_selector.hpp"
 #include "spikeservo/snn_learner/training_progress.hpp"
 #include "spikeservo/msgs/adapters.hpp"
@@ -186,6 +187,10 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
   ws.attach(status_reader.data_condition()).attach(rt.shutdown->guard());
   if (state_reader) ws.attach(state_reader->data_condition());
   const auto t0 = Clock::now();
+  // The request again until physics reports it (a foreign reader may have been the one that
+  // matched and acknowledged it); only the rule for that, EpisodeProgress's, is used here.
+  EpisodeProgress progress;
+  progress.begin(r.episode_id, t0, {ms(cfg.start_timeout_s), std::chrono::hours(24 * 365), {}});
   bool started = false;
   bool terminal_seen = !state_reader;  // the record ends with the terminal State
   std::optional<EpisodeStatus> finished;
@@ -206,6 +211,7 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
       if (finished || m.episode_id() != r.episode_id) continue;
       const auto s = msgs::from_msg(m);
       if (!s) continue;
+      progress.on_status(*s, Clock::now());
       if (s->event == EpisodeEvent::Started) {
         started = true;
         spdlog::debug("episode {} started", r.episode_id);
@@ -214,6 +220,7 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
       finished = *s;  // printed once the terminal State is recorded too
       finished_at = Clock::now();
     }
+    if (progress.resend_due(Clock::now())) request_writer.write(msgs::to_msg(r));
     if (finished && !terminal_seen && Clock::now() - finished_at > 5s) {
       std::fprintf(stderr, "spikeservo: the terminal State of episode %u did not arrive; the record ends before it\n",
                    r.episode_id);
@@ -255,10 +262,13 @@ int select_source(const SelectArgs& a, const CliConfig& cfg, dds::NodeRuntime& r
                                  rt.participant.domain_id, cfg.connect_timeout_s));
   }
   const SourceSelect sel{*source, a.episode_id, a.at_step, dds::SourceSelector::unique_tag("cli")};
-  selector.send(sel);
+  if (!selector.send(sel)) return no_answer("the selection could not be written");
   nlohmann::ordered_json j;
   j["selected"] = std::string(to_string(*source));
   if (a.at_step != SourceSelect::kNextStep) {
+    if (!selector.wait_delivered(ms(cfg.ack_timeout_s))) {
+      return no_answer(fmt::format("physics did not acknowledge the selection within {:.1f} s", cfg.ack_timeout_s));
+    }
     // Scheduled: physics applies it when that step comes, possibly in an episode not yet started.
     j["scheduled_step"] = a.at_step;
     j["episode_id"] = a.episode_id;

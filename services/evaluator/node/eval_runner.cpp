@@ -57,6 +57,7 @@ struct EvalLink {
   dds::Reader<wire::EpisodeStatusPubSubType> status;
   dds::Reader<wire::CameraImagePubSubType> images;
   EpisodeProgress progress;
+  EpisodeRequest request;                  // of the run in flight: written again until physics starts it
   std::optional<EvalRecording> recording;  // the run in flight
   std::size_t job = 0;
 };
@@ -121,7 +122,8 @@ class DdsFleet final : public EvalFleet {
     const std::uint32_t id = ids_.next();
     l.recording.emplace(job, id, o_.steps, o_.frames_per_run);
     l.job = index;
-    l.requests.write(msgs::to_msg(evaluation_request(job, id, o_.steps, task_, version_)));
+    l.request = evaluation_request(job, id, o_.steps, task_, version_);
+    l.requests.write(msgs::to_msg(l.request));
     if (!l.requests.wait_for_acknowledgments(10s)) spdlog::warn("episode {} ({}): physics did not acknowledge", id, l.name());
     l.progress.begin(id, Clock::now(),
                      {30s, 30s + std::chrono::milliseconds(100) * o_.steps, seconds_to_ms(o_.sample_grace_s)});
@@ -140,6 +142,7 @@ class DdsFleet final : public EvalFleet {
         EvalLink& l = *links_[w];
         drain(l, now);
         if (!l.recording) continue;
+        if (l.progress.resend_due(now)) l.requests.write(msgs::to_msg(l.request));
         const auto& finished = l.progress.finished();
         l.progress.update(now, finished && l.recording->complete(finished->steps_completed));
         if (l.progress.done()) return take(w, l);

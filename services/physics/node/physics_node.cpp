@@ -97,6 +97,12 @@ class PhysicsNode final : private LockstepPort {
   std::optional<EpisodeRequest> take_request() {
     wire::EpisodeRequest m;
     while (request_reader_.take(m)) {
+      // A requester writes its request again until it sees STARTED (common/episode_progress.hpp):
+      // a repeat of the episode started last is that, never a new episode.
+      if (m.episode_id() != 0 && m.episode_id() == last_started_id_) {
+        spdlog::debug("ignoring a repeated request for episode {}", m.episode_id());
+        continue;
+      }
       if (auto r = msgs::from_msg(m)) return r;
       EpisodeRequest bad;
       bad.episode_id = m.episode_id();
@@ -143,6 +149,7 @@ class PhysicsNode final : private LockstepPort {
     const auto t0 = Clock::now();
     episode_start_ = t0;
     sim_.start(req);
+    last_started_id_ = req.episode_id;
     ++episodes_;
     reporter_.set_state(dds::NodeState::Running);
     EpisodeStatus started;
@@ -218,6 +225,7 @@ class PhysicsNode final : private LockstepPort {
   void publish(const VehicleState& state) override {
     msgs::to_msg(state, state_msg_);
     state_writer_.write(state_msg_);
+    if (!sim_.switches().empty()) publish_switches();  // applied by begin_step() for this State
     step_deadline_ = Clock::now() + command_deadline_;
   }
   std::optional<VelocityCommand> take_command() override {
@@ -339,6 +347,7 @@ class PhysicsNode final : private LockstepPort {
   Clock::time_point integrate_start_{};
   double physics_time_s_ = 0.0;
   std::optional<EpisodeRequest> pending_request_;
+  std::uint32_t last_started_id_ = 0;  // a repeat of its request is ignored
   std::uint64_t episodes_ = 0;
   std::uint64_t total_steps_ = 0;
   std::uint64_t ignored_ = 0;

@@ -57,6 +57,7 @@ struct WorkerLink {
   dds::Reader<wire::EpisodeStatusPubSubType> status;
   dds::Writer<wire::EpisodeRequestPubSubType> requests;
   EpisodeProgress progress;
+  EpisodeRequest request;          // of the attempt in flight: written again until physics starts it
   std::optional<Attempt> attempt;  // in flight
   bool up = false;                 // connected and given plans
   Clock::time_point down_since{};  // when it went down (or the run began)
@@ -233,6 +234,7 @@ class LearnerNode {
     w.progress.begin(at.episode_id, Clock::now(),
                      {kStartTimeout, seconds_to_ms(timeout_s), seconds_to_ms(learner_.config().sample_grace_s)});
     reporter_.set_progress(at.episode_id, 0);
+    w.request = r;
     w.attempt = std::move(at);
   }
 
@@ -254,6 +256,7 @@ class LearnerNode {
     }
     if (!ready(w)) return fail(w, w.requests.matched_count() == 0 ? "its physics is gone" : "a service of it is gone");
     if (!w.attempt) return;
+    if (w.progress.resend_due(now)) w.requests.write(msgs::to_msg(w.request));
     const auto& finished = w.progress.finished();
     w.progress.update(now, finished && w.attempt->recorder.complete(finished->steps_completed));
     if (!w.progress.done()) return;

@@ -68,17 +68,10 @@ struct OnDemand {
 // cost the viewer ~5 times the CPU per sample of a best-effort one (docs/viewer.md), which a
 // lockstep on two cores pays for. The path is drawn from the States it samples.
 struct Space {
-  Space(dds::Participant& p, const std::string& ns, bool control)
-      : episode_status(p, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents) {
-    if (control) {
-      selector.emplace(p, ns);
-    } else {
-      switches.emplace(p, dds::topics::kSourceSwitch, ns, dds::qos::kEvents);
-    }
-  }
-  void attach(dds::WaitSet& ws) {
-    ws.attach(episode_status.data_condition()).attach(selector ? selector->switch_condition() : switches->data_condition());
-  }
+  Space(dds::Participant& p, const std::string& ns)
+      : episode_status(p, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents),
+        switches(p, dds::topics::kSourceSwitch, ns, dds::qos::kEvents) {}
+  void attach(dds::WaitSet& ws) { ws.attach(episode_status.data_condition()).attach(switches.data_condition()); }
   void sync(dds::Participant& p, const std::string& ns, const ViewerHub& hub) {
     state.sync(hub.watched(ns, Feed::State), p, dds::topics::kState, ns, dds::qos::kViewer);
     command.sync(hub.watched(ns, Feed::Command), p, dds::topics::kCommand, ns, dds::qos::kViewer);
@@ -92,8 +85,7 @@ struct Space {
   OnDemand<wire::SnnTelemetryPubSubType> telemetry;
   OnDemand<wire::CameraImagePubSubType> image;
   dds::Reader<wire::EpisodeStatusPubSubType> episode_status;
-  std::optional<dds::SourceSelector> selector;                        // --allow-control
-  std::optional<dds::Reader<wire::SourceSwitchPubSubType>> switches;  // otherwise
+  dds::Reader<wire::SourceSwitchPubSubType> switches;
 };
 
 class ViewerNode {
@@ -127,7 +119,7 @@ class ViewerNode {
         drain(ns, *sp, now);
       }
       handle_client_messages();
-      expire_requests();
+      service_requests();
       const auto st = server_.stats();
       reporter_.set_detail(fmt::format("port={} clients={} sent={} dropped={} namespaces={}", server_.port(), st.clients_now,
                                        st.frames_sent, st.frames_dropped, spaces_.size()));
@@ -141,9 +133,13 @@ class ViewerNode {
   }
 
  private:
+  // A client's selection in flight. Its writer lives only as long as the request: a latched
+  // SourceSelect left behind would be applied again by a physics that (re)joins later.
   struct Request {
     ClientId client = 0;
     std::string ns;
+    SourceSelect select;
+    std::unique_ptr<dds::Writer<wire::SourceSelectPubSubType>> writer;
     Clock::time_point deadline;
   };
 
@@ -158,7 +154,15 @@ class ViewerNode {
 
   void add_namespace(const std::string& ns) {
     if (spaces_.count(ns) != 0) return;
-    auto sp = std::make_unique<Space>(participant_, ns, allow_control_);
+    if (const auto why = namespace_problem(ns)) {
+      spdlog::warn("viewer: ignoring namespace '{}': {}", ns, *why);
+      return;
+    }
+    if (spaces_.size() >= kMaxNamespaces) {
+      spdlog::warn("viewer: already showing {} namespaces; ignoring '{}'", kMaxNamespaces, ns);
+      return;
+    }
+    auto sp = std::make_unique<Space>(participant_, ns);
     sp->attach(ws_);
     hub_.add_namespace(ns);
     spdlog::info("viewer: showing namespace '{}'", ns);
@@ -212,13 +216,9 @@ class ViewerNode {
       server_.send_status(it->second.client, StatusLevel::Info, describe(s));
       requests_.erase(it);
     };
-    if (sp.selector) {
-      sp.selector->take_switches(on_switch);
-    } else {
-      wire::SourceSwitch m;
-      while (sp.switches->take(m)) {
-        if (auto s = msgs::from_msg(m)) on_switch(*s);
-      }
+    wire::SourceSwitch m;
+    while (sp.switches.take(m)) {
+      if (auto s = msgs::from_msg(m)) on_switch(*s);
     }
   }
 
@@ -279,30 +279,37 @@ class ViewerNode {
       server_.send_status(m.client, StatusLevel::Error, "refused: " + *why);
       return;
     }
-    SourceSelect sel = std::get<SourceSelect>(parsed);
-    sel.requested_by = dds::SourceSelector::unique_tag(fmt::format("viewer client {}", m.client));
-    auto& selector = *spaces_.at(ns)->selector;
-    if (!selector.physics_matched()) {
-      server_.send_status(m.client, StatusLevel::Error,
-                          fmt::format("refused: no physics is running in namespace '{}'", ns));
+    if (requests_.size() >= kMaxRequests) {
+      server_.send_status(m.client, StatusLevel::Error, "refused: too many selections in flight; try again shortly");
       return;
     }
-    selector.send(sel);
-    if (sel.effective_step != SourceSelect::kNextStep) {
-      server_.send_status(m.client, StatusLevel::Info,
-                          fmt::format("source {} scheduled at step {}", to_string(sel.source), sel.effective_step));
-    }
-    requests_[sel.requested_by] = {m.client, ns, Clock::now() + kAnswerTimeout};
-    spdlog::info("viewer: client {} selects {} in namespace '{}'", m.client, to_string(sel.source), ns);
+    Request req{m.client, ns, std::get<SourceSelect>(parsed), nullptr, Clock::now() + kAnswerTimeout};
+    req.select.requested_by = dds::SourceSelector::unique_tag(fmt::format("viewer client {}", m.client));
+    // Transient-local: physics gets it once matched, also when that is after this write.
+    req.writer = std::make_unique<dds::Writer<wire::SourceSelectPubSubType>>(participant_, dds::topics::kSourceSelect, ns);
+    req.writer->write(msgs::to_msg(req.select));
+    spdlog::info("viewer: client {} selects {} in namespace '{}'", m.client, to_string(req.select.source), ns);
+    const std::string key = req.select.requested_by;
+    requests_.emplace(key, std::move(req));
   }
 
-  void expire_requests() {
+  // A next-step selection ends with physics's SourceSwitch (drain()); a scheduled one once
+  // physics has it (physics keeps it until its step); either fails when the deadline passes.
+  void service_requests() {
     const auto now = Clock::now();
     for (auto it = requests_.begin(); it != requests_.end();) {
-      // A scheduled selection may be applied much later; only a next-step one must be answered soon.
-      if (now > it->second.deadline) {
-        server_.send_status(it->second.client, StatusLevel::Warning,
-                            "physics has not reported applying the selection yet (is an episode waiting to start?)");
+      Request& r = it->second;
+      const bool scheduled = r.select.effective_step != SourceSelect::kNextStep;
+      if (scheduled && r.writer->matched_count() > 0 && r.writer->wait_for_acknowledgments(std::chrono::milliseconds(0))) {
+        server_.send_status(r.client, StatusLevel::Info,
+                            fmt::format("source {} scheduled at step {}{}; physics applies it then", to_string(r.select.source),
+                                        r.select.effective_step,
+                                        r.select.episode_id != 0 ? fmt::format(" of episode {}", r.select.episode_id) : ""));
+        it = requests_.erase(it);
+      } else if (now > r.deadline) {
+        server_.send_status(r.client, StatusLevel::Warning,
+                            fmt::format("physics in namespace '{}' did not {} the selection within {} s", r.ns,
+                                        scheduled ? "receive" : "report applying", kAnswerTimeout.count()));
         it = requests_.erase(it);
       } else {
         ++it;
@@ -311,6 +318,8 @@ class ViewerNode {
   }
 
   static constexpr std::chrono::seconds kAnswerTimeout{5};
+  static constexpr std::size_t kMaxRequests = 16;
+  static constexpr std::size_t kMaxNamespaces = 32;
 
   dds::ShutdownSignal& shutdown_;
   const ViewerConfig& cfg_;
@@ -322,12 +331,13 @@ class ViewerNode {
   dds::NodeStatusReporter reporter_;
   eprosima::fastdds::dds::GuardCondition wake_;
   dds::WaitSet ws_;
+  // Before the server: its thread calls queue() until the server is destroyed, after them.
+  std::mutex inbox_mutex_;
+  std::deque<ClientMessage> inbox_;
   FoxgloveServer server_;
   ViewerHub hub_;
   std::map<std::string, std::unique_ptr<Space>> spaces_;
-  std::mutex inbox_mutex_;
-  std::deque<ClientMessage> inbox_;
-  std::map<std::string, Request> requests_;
+  std::map<std::string, Request> requests_;  // by requested_by
   wire::State state_msg_;
   wire::CameraImage image_msg_;
   std::vector<std::uint8_t> jpeg_;

@@ -35,6 +35,7 @@ struct ClientChannel {
 struct Client {
   ClientId id = 0;
   Hdl hdl;
+  ChannelId advertised = 0;  // channels 1..advertised have been advertised to it
   std::map<std::uint32_t, ChannelId> subscriptions;  // subscription id -> channel
   std::map<std::uint32_t, ClientChannel> published;  // the client's advertised channels
 };
@@ -116,7 +117,11 @@ class FoxgloveServer::Impl {
     asio::post(server_.get_io_service(), [this, id] {
       json msg = {{"op", "advertise"}, {"channels", json::array({channel_json(id, channel_at(id))})}};
       const std::string text = msg.dump();
-      for (auto& [cid, c] : clients_) send_text(c, text);
+      for (auto& [cid, c] : clients_) {
+        if (c.advertised >= id) continue;  // it connected after the channel was added: it has it
+        send_text(c, text);
+        c.advertised = id;
+      }
     });
     return id;
   }
@@ -127,8 +132,18 @@ class FoxgloveServer::Impl {
 
   void publish(ChannelId id, std::uint64_t timestamp_ns, std::string payload) {
     if (!has_subscribers(id)) return;
+    // The server thread's queue is bounded too: past the bound a message is dropped here.
+    const std::size_t size = payload.size();
+    if (queued_bytes_.fetch_add(size) + size > kMaxQueuedBytes) {
+      queued_bytes_ -= size;
+      ++frames_dropped_;
+      return;
+    }
     auto data = std::make_shared<std::string>(std::move(payload));
-    asio::post(server_.get_io_service(), [this, id, timestamp_ns, data] { deliver(id, timestamp_ns, *data); });
+    asio::post(server_.get_io_service(), [this, id, timestamp_ns, data] {
+      deliver(id, timestamp_ns, *data);
+      queued_bytes_ -= data->size();
+    });
   }
 
   void send_status(ClientId client, StatusLevel level, std::string message) {
@@ -182,6 +197,7 @@ class FoxgloveServer::Impl {
     {
       std::lock_guard<std::mutex> lock(channels_mutex_);
       for (std::size_t i = 0; i < channels_.size(); ++i) channels.push_back(channel_json(static_cast<ChannelId>(i + 1), channels_[i]));
+      it->second.advertised = static_cast<ChannelId>(channels_.size());
     }
     if (!channels.empty()) send_text(it->second, json{{"op", "advertise"}, {"channels", channels}}.dump());
     spdlog::info("viewer: client {} connected ({} now)", it->first, clients_.size());
@@ -344,6 +360,8 @@ class FoxgloveServer::Impl {
   std::map<Hdl, ClientId, std::owner_less<Hdl>> by_hdl_;
   ClientId next_client_ = 1;
 
+  static constexpr std::size_t kMaxQueuedBytes = 64U << 20U;  // published, not yet handed to any client
+  std::atomic<std::size_t> queued_bytes_{0};
   std::atomic<std::uint64_t> frames_sent_{0};
   std::atomic<std::uint64_t> frames_dropped_{0};
   std::atomic<std::uint64_t> clients_seen_{0};

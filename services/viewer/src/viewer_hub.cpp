@@ -173,17 +173,19 @@ bool ViewerHub::due(Space& sp, std::uint64_t key, std::uint64_t period, std::uin
 void ViewerHub::send(ChannelId ch, std::uint64_t now_ns, const oj& payload) { sink_.publish(ch, now_ns, payload.dump()); }
 
 void ViewerHub::extend_path(Space& sp, const VehicleState& s) {
-  if (s.episode_id != sp.episode_id) {
+  if (s.episode_id != sp.episode_id || (s.step == 0 && !s.terminal)) {  // a new flight, also under a reused id
     sp.episode_id = s.episode_id;
     sp.path.clear();
   }
   if (!sp.path.empty() && (s.body.p_W - sp.path.back()).norm() < config_.trajectory_spacing_m && !s.terminal) return;
   sp.path.push_back(s.body.p_W);
   if (sp.path.size() > static_cast<std::size_t>(config_.max_trajectory_points)) {
-    // Thinned to every other point, the newest kept: the path stays whole at half the detail.
+    // Thinned to every other point, the first and the newest kept: the path stays whole at half
+    // the detail.
     std::vector<Eigen::Vector3d> kept;
-    kept.reserve(sp.path.size() / 2 + 1);
-    for (std::size_t i = sp.path.size() % 2 == 0 ? 1 : 0; i < sp.path.size(); i += 2) kept.push_back(sp.path[i]);
+    kept.reserve(sp.path.size() / 2 + 2);
+    for (std::size_t i = 0; i + 1 < sp.path.size(); i += 2) kept.push_back(sp.path[i]);
+    kept.push_back(sp.path.back());
     sp.path = std::move(kept);
   }
 }

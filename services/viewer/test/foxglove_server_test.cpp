@@ -65,7 +65,8 @@ class TestClient {
     return state_;
   }
   std::string selected_subprotocol() { return client_.get_con_from_hdl(hdl_)->get_response_header("Sec-WebSocket-Protocol"); }
-  void send_text(const json& j) { client_.send(hdl_, j.dump(), websocketpp::frame::opcode::text); }
+  void send_text(const json& j) { send_raw(j.dump()); }
+  void send_raw(const std::string& text) { client_.send(hdl_, text, websocketpp::frame::opcode::text); }
   void send_binary(const std::string& b) { client_.send(hdl_, b, websocketpp::frame::opcode::binary); }
   // The next message matching `pred`, skipping others; nullopt after 20 s.
   template <class Pred>
@@ -235,8 +236,10 @@ TEST(FoxgloveServerTest, MalformedAndUnknownOperationsAnswerWithAStatusAndKeepTh
   const ChannelId a = server.add_channel(channel("/a"));
   TestClient client(server.port());
   ASSERT_EQ(client.wait_connected(), 1);
-  client.send_text(json("{not json"));
-  ASSERT_TRUE(client.next_op("status"));
+  client.send_raw("{not json");
+  const auto not_json = client.next_op("status");
+  ASSERT_TRUE(not_json);
+  EXPECT_EQ((*not_json)["message"], "not a JSON message");
   client.send_text({{"op", "getParameters"}, {"parameterNames", json::array()}});
   const auto unsupported = client.next_op("status");
   ASSERT_TRUE(unsupported);

@@ -169,6 +169,9 @@ TEST(ViewerHubTest, TheSceneDrawsBoardMarkerTargetVehicleAndThePathOfTheCurrentE
   for (std::uint32_t k = 0; k < 30; ++k) hub.on_state("", state(5, 10 + k, 0.1 + 0.1 * k), (20 + k) * kMs);
   EXPECT_LE(hub.trajectory("").size(), 8U) << "thinned to the bound";
   EXPECT_DOUBLE_EQ(hub.trajectory("").back().x(), 0.1 + 0.1 * 29) << "the newest point is kept";
+  EXPECT_DOUBLE_EQ(hub.trajectory("").front().x(), 0.0) << "and the first";
+  hub.on_state("", state(5, 0, 0.5), 90 * kMs);
+  EXPECT_EQ(hub.trajectory("").size(), 1U) << "step 0 again: a new flight under a reused id";
   hub.on_state("", state(6, 0, -1.0), 100 * kMs);
   ASSERT_EQ(hub.trajectory("").size(), 1U) << "a new episode starts a new path";
   const auto scenes = sink.on("/spikeservo/scene");

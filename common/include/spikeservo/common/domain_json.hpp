@@ -1,7 +1,8 @@
 #pragma once
 // JSON views of the domain types, one per type, with every number at full precision (it parses
-// back to the same doubles). The names are those the Python environments' info uses: a State is
-// the same object in `spikeservo episode --record` and on the viewer's /spikeservo/state channel.
+// back to the same doubles). A State is the same object in `spikeservo episode --record` and on
+// the viewer's /spikeservo/state channel; its first 13 names are those the Python environments'
+// info uses.
 
 #include "spikeservo/common/types.hpp"
 

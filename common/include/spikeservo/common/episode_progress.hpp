@@ -1,12 +1,15 @@
 #pragma once
-// One requester's view of one episode it asked physics for: the rule the learner's workers and
-// the evaluator share. After the request, physics must report STARTED (or FINISHED) within
-// `start`; then FINISHED within `finish`; then the requester collects the episode's samples
-// until they are all in or `grace` has passed. Clock-free: the caller passes `now`, so the rule
-// is unit-tested without sleeping.
+// One requester's view of one episode it asked physics for: the rule the learner's workers, the
+// evaluator and `spikeservo episode` share. After the request, physics must report STARTED (or
+// FINISHED) within `start`; until it does, the requester writes the same request again every
+// `resend` (a request is volatile: one written while only some other reader had matched is lost,
+// and physics ignores a repeat of the episode it last started); then FINISHED within `finish`;
+// then the requester collects the episode's samples until they are all in or `grace` has passed.
+// Clock-free: the caller passes `now`, so the rule is unit-tested without sleeping.
 
 #include "spikeservo/common/types.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <optional>
@@ -20,6 +23,7 @@ class EpisodeProgress {
     Clock::duration start;   // request -> STARTED
     Clock::duration finish;  // STARTED -> FINISHED
     Clock::duration grace;   // FINISHED -> every sample in
+    Clock::duration resend = std::chrono::seconds(1);  // request -> the same request again, until STARTED
   };
   enum class Phase : std::uint8_t { Idle, AwaitingStart, Flying, Collecting, Done };
   enum class Ending : std::uint8_t {
@@ -36,6 +40,7 @@ class EpisodeProgress {
     ending_ = Ending::None;
     finished_.reset();
     deadline_ = now + limits.start;
+    next_resend_ = now + limits.resend;
   }
 
   // Any EpisodeStatus; those of other episodes are ignored.
@@ -64,14 +69,24 @@ class EpisodeProgress {
     }
   }
 
+  // True once per `resend` while physics has not reported the episode: write the request again.
+  bool resend_due(Clock::time_point now) {
+    if (phase_ != Phase::AwaitingStart || limits_.resend <= Clock::duration::zero() || now < next_resend_) return false;
+    next_resend_ = now + limits_.resend;
+    return true;
+  }
+
   [[nodiscard]] Phase phase() const { return phase_; }
   [[nodiscard]] bool done() const { return phase_ == Phase::Done; }
   [[nodiscard]] bool busy() const { return phase_ != Phase::Idle && phase_ != Phase::Done; }
   [[nodiscard]] Ending ending() const { return ending_; }
   [[nodiscard]] const std::optional<EpisodeStatus>& finished() const { return finished_; }
   [[nodiscard]] std::uint32_t episode_id() const { return id_; }
-  // When update() must run next at the latest (for a WaitSet's wait_until).
-  [[nodiscard]] Clock::time_point deadline() const { return deadline_; }
+  // When update() (or resend_due()) must run next at the latest (for a WaitSet's wait_until).
+  [[nodiscard]] Clock::time_point deadline() const {
+    return phase_ == Phase::AwaitingStart && limits_.resend > Clock::duration::zero() ? std::min(deadline_, next_resend_)
+                                                                                        : deadline_;
+  }
   // Back to idle once the requester has taken the result.
   void reset() { phase_ = Phase::Idle; }
 
@@ -87,6 +102,7 @@ class EpisodeProgress {
   Ending ending_ = Ending::None;
   std::optional<EpisodeStatus> finished_;
   Clock::time_point deadline_{};
+  Clock::time_point next_resend_{};
 };
 
 }  // namespace spikeservo

@@ -24,13 +24,16 @@ class SourceSelector {
  public:
   SourceSelector(Participant& participant, std::string_view ns);
 
-  // A requested_by no other requester uses: "<who>:pid <pid> #<n>" (n counts this process's).
+  // A requested_by no other requester uses: "<who>:pid <pid> <nonce> #<n>" (n counts this
+  // process's, the random nonce tells a reused pid apart), at most 63 characters for a short `who`.
   [[nodiscard]] static std::string unique_tag(std::string_view who);
   // True once physics's selection reader and switch writer are both matched.
   bool wait_for_physics(std::chrono::milliseconds timeout) const;
   [[nodiscard]] bool physics_matched() const;
   // Writes the selection; false when Fast DDS refused it.
   bool send(const SourceSelect& select);
+  // Whether every matched reader (physics) acknowledged what was sent, within `timeout`.
+  bool wait_delivered(std::chrono::milliseconds timeout) { return select_writer_.wait_for_acknowledgments(timeout); }
   // Waits for the SourceSwitch that answers `requested_by`; nullopt when `timeout` passed (or
   // `shutdown` was requested) first. Other requesters' answers are skipped.
   std::optional<SourceSwitch> wait_for_switch(std::string_view requested_by, std::chrono::milliseconds timeout,

@@ -74,7 +74,7 @@ struct TopicSpec {
   Scope scope;
   std::string_view writer_role;
   std::array<std::string_view, 4> reader_roles;  // the first is the usual one; empty = unused
-  std::array<std::string_view, 5> publishers;    // identities granted to publish (secure profile)
+  std::array<std::string_view, 6> publishers;    // identities granted to publish (secure profile)
 
   [[nodiscard]] bool allows_reader_role(std::string_view role) const;
 };
@@ -123,7 +123,7 @@ inline constexpr Topic<SnnWeightsPubSubType> kSnnWeights{
      {qos::kWeights}, {"snn_learner"}}};
 inline constexpr Topic<NodeStatusPubSubType> kNodeStatus{
     {"spikeservo/node_status", "spikeservo::msg::NodeStatus", Scope::Global, qos::kLatched,
-     {qos::kLatched}, {"physics", "camera", "expert", "snn_inference", "snn_learner"}}};
+     {qos::kLatched}, {"physics", "camera", "expert", "snn_inference", "snn_learner", "viewer"}}};
 }  // namespace topics
 
 // Every row, in a fixed order.

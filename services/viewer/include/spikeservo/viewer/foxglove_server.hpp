@@ -5,9 +5,9 @@
 // a callback. The WebSocket framing is websocketpp's; this class only writes the protocol's JSON
 // operations and its binary MESSAGE_DATA header.
 //
-// Nothing here blocks the caller: publish() queues the frame for the server's own thread, and a
-// client whose unsent bytes exceed the options' bound misses frames (counted) instead of making
-// the caller wait. Built as C++17 (websocketpp 0.8 does not compile as C++20), so this header
+// Nothing here blocks the caller: publish() queues the frame for the server's own thread (up to
+// 64 MiB queued; beyond, it is dropped), and a client whose unsent bytes exceed the options' bound
+// misses frames (counted) instead of making the caller wait. Built as C++17 (websocketpp 0.8 does not compile as C++20), so this header
 // names no websocketpp type.
 
 #include <cstddef>

@@ -6,9 +6,9 @@
 // foxglove.SceneUpdate (vehicle, board, marker, p*, the path flown) and foxglove.FrameTransform.
 //
 // Rates: per-step topics are sent at most stream_rate_hz per channel, the scene scene_rate_hz,
-// images image_rate_hz (wall clock, the caller's `now_ns`); an episode's first and terminal
-// States and every lifecycle message always go out. Nothing is encoded for a channel nobody
-// subscribed to.
+// images image_rate_hz (wall clock, the caller's `now_ns`); a State of step 0 or a terminal one,
+// and every lifecycle message, always go out when they reach the hub. Nothing is encoded for a
+// channel nobody subscribed to.
 
 #include "spikeservo/common/types.hpp"
 #include "spikeservo/common/world_config.hpp"
