@@ -90,12 +90,14 @@ if [ "$workers" -gt 1 ]; then
       *) worker_services+=("$svc") ;;
     esac
   done
-  [ ${#worker_services[@]} -gt 0 ] || die "--workers $workers needs a worker service to start (physics, camera, expert, snn_inference)"
+  [ ${#worker_services[@]} -gt 0 ] || [ ${#learner[@]} -gt 0 ] ||
+    die "--workers $workers needs a service to start (physics, camera, expert, snn_inference, snn_learner, viewer)"
   mkdir -p "$run_dir"
   if [[ " ${services[*]} " == *" discovery "* ]]; then
     bash "$0" --run-dir "$run_dir" --timeout "$timeout" ${hosts_file:+--hosts "$hosts_file"} discovery
   fi
   for i in $(seq 1 "$workers"); do
+    [ ${#worker_services[@]} -gt 0 ] || break  # only the learner or the viewer, joining running workers
     place_var="SPIKESERVO_PLACE_W$i"
     say "worker w$i"
     SPIKESERVO_UP_WORKER_PLACE=${!place_var:-} SPIKESERVO_NAMESPACE="w$i" SPIKESERVO_UP_WORKER=1 \

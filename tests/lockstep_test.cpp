@@ -467,6 +467,30 @@ TEST_F(LockstepTest, ARequestThatOnlyAForeignReaderAcknowledgedIsWrittenAgainUnt
   EXPECT_EQ(starts, 1U) << "the repeats of a request physics started are ignored";
 }
 
+TEST_F(LockstepTest, AnEpisodeIdIsFlownOnceARepeatIsRefusedWithTheReason) {
+  ServiceSet services({"physics", "expert"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient client(services.domain());
+  ASSERT_TRUE(client.physics_matched(dds::topics::kEpisodeRequest, false, 1)) << "physics reads the test's requests";
+  ASSERT_TRUE(client.request(request(4, 20, 7171)));
+  auto first = client.finished(7171, TestClient::kPatience);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->outcome, EpisodeOutcome::Completed);
+  ASSERT_TRUE(client.request(request(4, 20, 7171)));  // the same id again, after it ran
+  std::optional<EpisodeStatus> again;
+  for (auto deadline = std::chrono::steady_clock::now() + TestClient::kPatience;
+       !again && std::chrono::steady_clock::now() < deadline;) {
+    auto s = client.finished(7171, 5s);
+    if (s && s->outcome == EpisodeOutcome::Rejected) again = s;
+  }
+  ASSERT_TRUE(again) << "no REJECTED for the repeat";
+  EXPECT_THAT(again->reason, HasSubstr("already ran"));
+  // The CLI refuses such an id before it asks: physics's events history already has it.
+  const auto cli = services.cli("episode --steps 20 --seed 4 --episode-id 7171");
+  EXPECT_EQ(cli.exit_code, 2) << cli.out << cli.err;
+  EXPECT_THAT(cli.err, HasSubstr("already used"));
+}
+
 TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {
   ServiceSet services({"physics", "expert"});
   ASSERT_TRUE(services.ok()) << services.up_result().err;

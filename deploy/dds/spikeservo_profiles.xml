@@ -346,6 +346,19 @@
       </qos>
     </data_reader>
 
+    <!-- selections: physics's source_select reader. Latched, but the newest 16: two selections
+         written within one step wait must both reach physics, which reads them between steps. -->
+    <data_reader profile_name="selections_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+    </data_reader>
+
     <!-- weights: snn_weights. Latched, but the newest 9 versions (one per key-less topic): a
          plan flies a version up to N <= 8 old, and an snn_inference that joins late gets them all
          in order. 9 sets of 38 kB each stay in the writer's history. -->

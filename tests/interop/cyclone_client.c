@@ -166,7 +166,7 @@ static int episode(dds_entity_t pp, int argc, char** argv) {
     }
     /* The request is volatile: written before physics matched it, it is lost. As docs/interop.md
      * says, write it again every second until the episode shows up; physics ignores a repeat of
-     * the episode it started last. */
+     * the running episode and refuses one of an episode that already ran. */
     if (states == 0 && !finished && dds_time() - last_request > DDS_SECS(1)) {
       if (dds_write(request_writer, &r) < 0) fail("cannot write the EpisodeRequest again");
       last_request = dds_time();

@@ -179,6 +179,21 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
                                  "(start the services with deploy/up.sh, or check SPIKESERVO_DOMAIN)",
                                  domain, cfg.connect_timeout_s));
   }
+  // An id already in physics's recent events was used before: its old STARTED and FINISHED would
+  // be taken for this episode's, and physics refuses a repeat anyway. The history arrives just
+  // after the match (the writer's next heartbeat, 50 ms); a physics with none costs this wait.
+  {
+    dds::WaitSet history;
+    history.attach(status_reader.data_condition());
+    history.wait(400ms);
+    wire::EpisodeStatus old;
+    while (status_reader.take(old)) {
+      if (old.episode_id() == r.episode_id) {
+        throw std::invalid_argument(fmt::format("episode id {} was already used on this physics; pick a new --episode-id",
+                                                r.episode_id));
+      }
+    }
+  }
   request_writer.write(msgs::to_msg(r));
   if (!request_writer.wait_for_acknowledgments(ms(cfg.ack_timeout_s))) {
     return no_answer(fmt::format("physics did not acknowledge episode {} within {:.1f} s", r.episode_id, cfg.ack_timeout_s));
@@ -219,6 +234,7 @@ int episode_over_dds(const EpisodeArgs& a, const EpisodeRequest& r, const WorldC
       }
       finished = *s;  // printed once the terminal State is recorded too
       finished_at = Clock::now();
+      if (s->outcome == EpisodeOutcome::Rejected) terminal_seen = true;  // it never flew: no States come
     }
     if (progress.resend_due(Clock::now())) request_writer.write(msgs::to_msg(r));
     if (finished && !terminal_seen && Clock::now() - finished_at > 5s) {

@@ -18,7 +18,9 @@
 #include <spikeservo/msg/SourceSwitchPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
 
+#include <algorithm>
 #include <chrono>
+#include <deque>
 #include <fmt/format.h>
 #include <optional>
 
@@ -42,7 +44,7 @@ class PhysicsNode final : private LockstepPort {
         switch_writer_(participant_, dds::topics::kSourceSwitch, rt.ns),
         command_reader_(participant_, dds::topics::kCommand, rt.ns, dds::qos::kLockstep),
         request_reader_(participant_, dds::topics::kEpisodeRequest, rt.ns, dds::qos::kRequest),
-        select_reader_(participant_, dds::topics::kSourceSelect, rt.ns, dds::qos::kLatched),
+        select_reader_(participant_, dds::topics::kSourceSelect, rt.ns, dds::qos::kSelections),
         reporter_(participant_, rt.node),
         sim_(world, cfg) {
     for (const dds::EndpointInfo* e : std::initializer_list<const dds::EndpointInfo*>{
@@ -98,9 +100,21 @@ class PhysicsNode final : private LockstepPort {
     wire::EpisodeRequest m;
     while (request_reader_.take(m)) {
       // A requester writes its request again until it sees STARTED (common/episode_progress.hpp):
-      // a repeat of the episode started last is that, never a new episode.
-      if (m.episode_id() != 0 && m.episode_id() == last_started_id_) {
-        spdlog::debug("ignoring a repeated request for episode {}", m.episode_id());
+      // a repeat of the running episode is that, never a new episode, and one of an episode that
+      // already ran is a resend that came late or an id used twice: refused, with the reason.
+      if (m.episode_id() != 0 && sim_.running() && m.episode_id() == sim_.request().episode_id) {
+        spdlog::debug("ignoring a repeated request for the running episode {}", m.episode_id());
+        continue;
+      }
+      if (m.episode_id() != 0 && std::find(started_ids_.begin(), started_ids_.end(), m.episode_id()) != started_ids_.end()) {
+        EpisodeStatus again;
+        again.episode_id = m.episode_id();
+        again.seed = m.seed();
+        again.event = EpisodeEvent::Finished;
+        again.outcome = EpisodeOutcome::Rejected;
+        again.reason = fmt::format("episode {} already ran on this physics; a new episode needs a new id", m.episode_id());
+        spdlog::info("refusing a repeated request for episode {}, which already ran", m.episode_id());
+        publish_status(again);
         continue;
       }
       if (auto r = msgs::from_msg(m)) return r;
@@ -149,7 +163,8 @@ class PhysicsNode final : private LockstepPort {
     const auto t0 = Clock::now();
     episode_start_ = t0;
     sim_.start(req);
-    last_started_id_ = req.episode_id;
+    if (started_ids_.size() >= kRememberedIds) started_ids_.pop_front();
+    started_ids_.push_back(req.episode_id);
     ++episodes_;
     reporter_.set_state(dds::NodeState::Running);
     EpisodeStatus started;
@@ -190,6 +205,11 @@ class PhysicsNode final : private LockstepPort {
     }
     drain_selections();
     if (auto next = take_request()) {
+      // An invalid request is refused without touching the running episode.
+      if (const auto why = sim_.check_request(*next)) {
+        reject(*next, *why);
+        return true;
+      }
       sim_.abort(fmt::format("preempted by episode {}", next->episode_id));
       pending_request_ = next;
       return false;
@@ -347,7 +367,10 @@ class PhysicsNode final : private LockstepPort {
   Clock::time_point integrate_start_{};
   double physics_time_s_ = 0.0;
   std::optional<EpisodeRequest> pending_request_;
-  std::uint32_t last_started_id_ = 0;  // a repeat of its request is ignored
+  // The ids of the episodes started last (ids are unique per requester, episode_ids.hpp): a
+  // repeat of one of their requests never flies again.
+  static constexpr std::size_t kRememberedIds = 256;
+  std::deque<std::uint32_t> started_ids_;
   std::uint64_t episodes_ = 0;
   std::uint64_t total_steps_ = 0;
   std::uint64_t ignored_ = 0;

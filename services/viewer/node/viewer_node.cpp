@@ -286,8 +286,17 @@ class ViewerNode {
     Request req{m.client, ns, std::get<SourceSelect>(parsed), nullptr, Clock::now() + kAnswerTimeout};
     req.select.requested_by = dds::SourceSelector::unique_tag(fmt::format("viewer client {}", m.client));
     // Transient-local: physics gets it once matched, also when that is after this write.
-    req.writer = std::make_unique<dds::Writer<wire::SourceSelectPubSubType>>(participant_, dds::topics::kSourceSelect, ns);
-    req.writer->write(msgs::to_msg(req.select));
+    try {
+      req.writer = std::make_unique<dds::Writer<wire::SourceSelectPubSubType>>(participant_, dds::topics::kSourceSelect, ns);
+    } catch (const std::exception& e) {  // e.g. a secure keystore without the viewer's grant
+      server_.send_status(m.client, StatusLevel::Error,
+                          fmt::format("refused: cannot publish SourceSelect in namespace '{}': {}", ns, e.what()));
+      return;
+    }
+    if (!req.writer->write(msgs::to_msg(req.select))) {
+      server_.send_status(m.client, StatusLevel::Error, "refused: the SourceSelect could not be written");
+      return;
+    }
     spdlog::info("viewer: client {} selects {} in namespace '{}'", m.client, to_string(req.select.source), ns);
     const std::string key = req.select.requested_by;
     requests_.emplace(key, std::move(req));

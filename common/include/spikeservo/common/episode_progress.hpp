@@ -3,7 +3,8 @@
 // evaluator and `spikeservo episode` share. After the request, physics must report STARTED (or
 // FINISHED) within `start`; until it does, the requester writes the same request again every
 // `resend` (a request is volatile: one written while only some other reader had matched is lost,
-// and physics ignores a repeat of the episode it last started); then FINISHED within `finish`;
+// physics ignores a repeat of the running episode and refuses one of an episode that already
+// ran); then FINISHED within `finish`;
 // then the requester collects the episode's samples until they are all in or `grace` has passed.
 // Clock-free: the caller passes `now`, so the rule is unit-tested without sleeping.
 

@@ -53,6 +53,10 @@ inline constexpr std::string_view kEvents = "events";
 // Current values (source_select, node_status, camera_image): reliable, transient-local, depth 1
 // per key.
 inline constexpr std::string_view kLatched = "latched";
+// Physics's SourceSelect reader: like latched, but the newest 16 selections, so that two
+// requesters within one step (the CLI and a viewer, two clicks) do not overwrite each other's
+// before physics reads them between steps. A reader profile; it matches the latched writers.
+inline constexpr std::string_view kSelections = "selections";
 // SnnWeights: like latched, but the newest 9 versions: with N <= 8 workers a plan flies a version
 // up to N old, and an snn_inference that joins late must still get every version a plan can
 // name (docs/training.md, "Several workers").
@@ -110,7 +114,7 @@ inline constexpr Topic<EpisodeStatusPubSubType> kEpisodeStatus{
      {qos::kEvents}, {"physics"}}};
 inline constexpr Topic<SourceSelectPubSubType> kSourceSelect{
     {"spikeservo/source_select", "spikeservo::msg::SourceSelect", Scope::Worker, qos::kLatched,
-     {qos::kLatched}, {"cli", "viewer"}}};
+     {qos::kLatched, qos::kSelections}, {"cli", "viewer"}}};
 // Physics's answer to each SourceSelect it applied: the episode and step it took effect at.
 inline constexpr Topic<SourceSwitchPubSubType> kSourceSwitch{
     {"spikeservo/source_switch", "spikeservo::msg::SourceSwitch", Scope::Worker, qos::kEvents,
