@@ -25,10 +25,6 @@ std::string SourceSelector::unique_tag(std::string_view who) {
   return fmt::format("{}:pid {} {:08x} #{}", who, getpid(), nonce, next.fetch_add(1));
 }
 
-bool SourceSelector::physics_matched() const {
-  return select_writer_.matched_count() > 0 && switch_reader_.matched_count() > 0;
-}
-
 bool SourceSelector::wait_for_physics(std::chrono::milliseconds timeout) const {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   if (!select_writer_.wait_for_matched(1, timeout)) return false;

@@ -29,7 +29,6 @@ class SourceSelector {
   [[nodiscard]] static std::string unique_tag(std::string_view who);
   // True once physics's selection reader and switch writer are both matched.
   bool wait_for_physics(std::chrono::milliseconds timeout) const;
-  [[nodiscard]] bool physics_matched() const;
   // Writes the selection; false when Fast DDS refused it.
   bool send(const SourceSelect& select);
   // Whether every matched reader (physics) acknowledged what was sent, within `timeout`.
@@ -38,13 +37,11 @@ class SourceSelector {
   // `shutdown` was requested) first. Other requesters' answers are skipped.
   std::optional<SourceSwitch> wait_for_switch(std::string_view requested_by, std::chrono::milliseconds timeout,
                                               ShutdownSignal* shutdown = nullptr);
-  // Non-blocking: every SourceSwitch that arrived since the last call, whoever asked.
-  void take_switches(const std::function<void(const SourceSwitch&)>& on_switch);
-  [[nodiscard]] fdds::StatusCondition& switch_condition() { return switch_reader_.data_condition(); }
-  [[nodiscard]] const EndpointInfo& select_writer() const { return select_writer_; }
-  [[nodiscard]] const EndpointInfo& switch_reader() const { return switch_reader_; }
 
  private:
+  // Every SourceSwitch that arrived since the last call, whoever asked.
+  void take_switches(const std::function<void(const SourceSwitch&)>& on_switch);
+
   Writer<spikeservo::msg::SourceSelectPubSubType> select_writer_;
   Reader<spikeservo::msg::SourceSwitchPubSubType> switch_reader_;
 };
