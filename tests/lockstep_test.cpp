@@ -491,6 +491,82 @@ TEST_F(LockstepTest, AnEpisodeIdIsFlownOnceARepeatIsRefusedWithTheReason) {
   EXPECT_THAT(cli.err, HasSubstr("already used"));
 }
 
+// `status --wait` asks for the named nodes' participants, not for matched counts. Here physics's
+// Command reader and State writer have each matched one foreign endpoint, and an "expert"
+// NodeStatus claims those topics (and claims to have matched physics) from a participant physics
+// never matched: counts say ready, the participants say no. Then the real expert makes it ready.
+TEST_F(LockstepTest, StatusWaitIsNotFooledByForeignEndpointsStandingInForANamedNode) {
+  ServiceSet services({"physics"});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  dds::ParticipantOptions o;
+  o.domain_id = services.domain();
+  o.name = "foreign";
+  dds::Participant foreign(o);
+  dds::Writer<wire::CommandPubSubType> foreign_commands(foreign, dds::topics::kCommand);
+  dds::Reader<wire::StatePubSubType> foreign_states(foreign, dds::topics::kState);
+  struct Impostor {
+    explicit Impostor(const dds::ParticipantOptions& o) : p(o), nodes(p, dds::topics::kNodeStatus), fake(p, dds::topics::kNodeStatus) {}
+    dds::Participant p;
+    dds::Reader<wire::NodeStatusPubSubType> nodes;
+    dds::Writer<wire::NodeStatusPubSubType> fake;
+  };
+  o.name = "impostor";
+  auto impostor = std::make_unique<Impostor>(o);
+  ASSERT_TRUE(foreign_commands.wait_for_matched(1, 30s));
+  ASSERT_TRUE(foreign_states.wait_for_matched(1, 30s));
+
+  // Physics's own report, once it shows the foreign endpoints matched.
+  std::optional<NodeReport> physics;
+  for (auto deadline = std::chrono::steady_clock::now() + 30s; std::chrono::steady_clock::now() < deadline;) {
+    wire::NodeStatus m;
+    while (impostor->nodes.take(m)) {
+      if (m.node() != "physics") continue;
+      NodeReport n = msgs::from_msg(m);
+      const auto matched = [&](const std::string& topic) {
+        return std::any_of(n.endpoints.begin(), n.endpoints.end(), [&](const EndpointReport& e) {
+          return e.topic == topic && std::count(e.matched_participants.begin(), e.matched_participants.end(), foreign.id());
+        });
+      };
+      if (matched("rt/spikeservo/command") && matched("rt/spikeservo/state")) physics = n;
+    }
+    if (physics) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(physics) << "physics never reported matching the foreign endpoints";
+  EXPECT_EQ(std::find(physics->endpoints.front().matched_participants.begin(),
+                      physics->endpoints.front().matched_participants.end(), impostor->p.id()),
+            physics->endpoints.front().matched_participants.end());
+
+  wire::NodeStatus fake;
+  fake.node("expert");
+  fake.pid(1);
+  fake.host("impostor");
+  fake.participant(impostor->p.id());
+  fake.state(1);
+  for (const auto& [topic, is_writer] : {std::pair{"rt/spikeservo/command", true}, std::pair{"rt/spikeservo/state", false}}) {
+    wire::EndpointStatus e;
+    e.topic(topic);
+    e.is_writer(is_writer);
+    e.matched(1);
+    e.matched_participants().emplace_back(physics->participant);
+    fake.endpoints().push_back(e);
+  }
+  ASSERT_TRUE(impostor->fake.write(fake));
+
+  const auto fooled = services.cli("status --wait physics,expert --timeout 4");
+  EXPECT_NE(fooled.exit_code, 0) << "ready with only foreign endpoints: " << fooled.out;
+  EXPECT_THAT(fooled.err, HasSubstr("physics: reader rt/spikeservo/command has not matched expert"));
+  EXPECT_THAT(fooled.err, HasSubstr("physics: writer rt/spikeservo/state has not matched expert"));
+
+  // With the impostor gone (a real expert would refuse to start beside another "expert"), the
+  // real one makes the set ready.
+  impostor.reset();
+  const auto up = services.up({"expert"});
+  ASSERT_EQ(up.exit_code, 0) << up.err;
+  const auto ready = services.cli("status --wait physics,expert --timeout 60");
+  EXPECT_EQ(ready.exit_code, 0) << ready.out << ready.err;
+}
+
 TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {
   ServiceSet services({"physics", "expert"});
   ASSERT_TRUE(services.ok()) << services.up_result().err;

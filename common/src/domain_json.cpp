@@ -115,6 +115,7 @@ oj node_report_json(const NodeReport& n) {
   j["node"] = n.node;
   j["pid"] = n.pid;
   j["host"] = n.host;
+  j["participant"] = n.participant;
   j["state"] = std::string(node_state_name(n.state));
   j["episode_id"] = n.episode_id;
   j["step"] = n.step;
@@ -122,7 +123,10 @@ oj node_report_json(const NodeReport& n) {
   j["detail"] = n.detail;
   oj endpoints = oj::array();
   for (const auto& e : n.endpoints) {
-    endpoints.push_back({{"topic", e.topic}, {"is_writer", e.is_writer}, {"matched", e.matched}});
+    endpoints.push_back({{"topic", e.topic},
+                         {"is_writer", e.is_writer},
+                         {"matched", e.matched},
+                         {"matched_participants", e.matched_participants}});
   }
   j["endpoints"] = std::move(endpoints);
   return j;

@@ -69,11 +69,14 @@ TEST(DomainJsonTest, ASourceSwitchAndANodeReportWriteEveryField) {
   EXPECT_EQ(j["requested_step"], -1);
   EXPECT_EQ(j["late"], true);
   EXPECT_EQ(j["requested_by"], "viewer:pid 3 #1");
-  NodeReport n{"w1/physics", 42, "host", 2, 7, 300, 12.5, "episodes=1", {{"rt/w1/spikeservo/state", true, 3}}};
+  NodeReport n{"w1/physics", 42,  "host", 2, 7, 300, 12.5, "episodes=1",
+               {{"rt/w1/spikeservo/state", true, 3, {"0f00000000000000000000aa", "0f00000000000000000000bb"}}},
+               "0f0000000000000000000001"};
   const auto k = nlohmann::json::parse(node_report_json(n).dump());
   EXPECT_EQ(k["node"], "w1/physics");
   EXPECT_EQ(k["pid"], 42);
   EXPECT_EQ(k["host"], "host");
+  EXPECT_EQ(k["participant"], "0f0000000000000000000001");
   EXPECT_EQ(k["state"], "running");
   EXPECT_EQ(k["episode_id"], 7);
   EXPECT_EQ(k["step"], 300);
@@ -83,6 +86,8 @@ TEST(DomainJsonTest, ASourceSwitchAndANodeReportWriteEveryField) {
   EXPECT_EQ(k["endpoints"][0]["topic"], "rt/w1/spikeservo/state");
   EXPECT_EQ(k["endpoints"][0]["is_writer"], true);
   EXPECT_EQ(k["endpoints"][0]["matched"], 3);
+  EXPECT_EQ(k["endpoints"][0]["matched_participants"],
+            nlohmann::json::array({"0f00000000000000000000aa", "0f00000000000000000000bb"}));
 }
 
 }  // namespace

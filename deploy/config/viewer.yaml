@@ -8,3 +8,4 @@ jpeg_quality: 80
 max_trajectory_points: 2000
 trajectory_spacing_m: 0.005
 max_client_backlog_kib: 4096  # a client that falls this far behind misses messages; the flight never waits
+throttle_at_source: true      # writers drop what the viewer would thin before sending it (docs/viewer.md)

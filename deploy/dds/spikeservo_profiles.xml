@@ -187,7 +187,10 @@
          recorder catch up without ever blocking physics. The writer is TRANSIENT_LOCAL so that a
          recorder whose reader it matches late (discovery completes on each side at its own
          moment) still gets the episode's first steps; the lockstep readers are VOLATILE and are
-         never replayed anything. -->
+         never replayed anything. No piggybacked heartbeats: once the 1024-sample history is
+         full, Fast DDS sends one with every sample to every matched reader, each answered by an
+         acknowledgement, which cost the lockstep a third of its step rate (docs/benchmarks.md);
+         the 50 ms heartbeat still repairs a loss. -->
     <data_writer profile_name="stream_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
@@ -200,6 +203,7 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
         <data_sharing><kind>OFF</kind></data_sharing>
+        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>

@@ -38,7 +38,7 @@ def strip_comments(text):
 def msg_type(idl_type, where):
     """An IDL type (without array suffix) as a .msg type."""
     t = idl_type.strip()
-    m = re.fullmatch(r"sequence<\s*([\w:]+)\s*(?:,\s*(\d+))?\s*>", t)
+    m = re.fullmatch(r"sequence<\s*([\w:]+|string<\s*\d+\s*>)\s*(?:,\s*(\d+))?\s*>", t)
     if m:
         inner = msg_type(m.group(1), where)
         return f"{inner}[<={m.group(2)}]" if m.group(2) else f"{inner}[]"

@@ -2,8 +2,11 @@
 // during a real lockstep episode that this script starts with `spikeservo episode`.
 //
 //   node check_viewer.mjs --url ws://127.0.0.1:PORT --cli BUILD/bin/spikeservo --work DIR
-//                         [--control allowed|refused] [--image WxH] [--steps N]
+//                         [--control allowed|refused] [--image WxH] [--steps N] [--save DIR]
 //
+// --save DIR keeps what the client received: DIR/camera.jpg (the last camera image, as sent) and
+// DIR/view.json (the States, Commands, last scene and status messages), which
+// deploy/foxglove/client_view.py draws.
 // Prints one JSON line with what it saw and exits 0 when every check passed, 1 otherwise (each
 // failure on stderr). tests/viewer_test.cpp runs it; docs/viewer.md explains the channels.
 import wsProtocol from "@foxglove/ws-protocol"; // CommonJS: no named exports under ESM
@@ -209,6 +212,13 @@ async function main() {
     check(states.every((s) => s.active_source === "external"), "a refused selection changed the source");
   }
 
+  if (args.save) {
+    if (images.length > 0) writeFileSync(join(args.save, "camera.jpg"), Buffer.from(images[images.length - 1].data, "base64"));
+    writeFileSync(join(args.save, "view.json"), JSON.stringify({
+      episode: summary?.episode, steps, effective_step: effectiveStep, statuses: answers,
+      states: seen, commands: byTopic.get("/spikeservo/command"), scene: scene[scene.length - 1] ?? null,
+    }));
+  }
   console.log(JSON.stringify({
     states_seen: seen.length, compared, images: images.length, scenes: scene.length,
     effective_step: effectiveStep, statuses: answers, stalled_client_channels: stalled.subscribed(), failures,

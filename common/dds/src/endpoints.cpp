@@ -1,9 +1,14 @@
 #include "spikeservo/dds/endpoints.hpp"
 
+#include "spikeservo/dds/throttle_filter.hpp"
+
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -32,12 +37,45 @@ std::string refusal_hint(const Participant& participant, const char* action) {
 }
 }  // namespace
 
+void MatchedPeers::on_change(const fdds::InstanceHandle_t& remote, int change) {
+  eprosima::fastrtps::rtps::GUID_t guid;
+  eprosima::fastrtps::rtps::iHandle2GUID(guid, remote);
+  const std::string id = participant_id_of(guid.guidPrefix);
+  const std::lock_guard lock(mutex_);
+  const int n = (endpoints_by_participant_[id] += change);
+  if (n <= 0) endpoints_by_participant_.erase(id);
+}
+
+std::vector<std::string> MatchedPeers::participants() const {
+  const std::lock_guard lock(mutex_);
+  std::vector<std::string> out;
+  out.reserve(endpoints_by_participant_.size());
+  for (const auto& [id, _] : endpoints_by_participant_) out.push_back(id);
+  return out;
+}
+
+struct WriterBase::Listener final : fdds::DataWriterListener {
+  void on_publication_matched(fdds::DataWriter* /*writer*/, const fdds::PublicationMatchedStatus& info) override {
+    if (info.current_count_change != 0) peers.on_change(info.last_subscription_handle, info.current_count_change);
+  }
+  MatchedPeers peers;
+};
+
+struct ReaderBase::Listener final : fdds::DataReaderListener {
+  void on_subscription_matched(fdds::DataReader* /*reader*/, const fdds::SubscriptionMatchedStatus& info) override {
+    if (info.current_count_change != 0) peers.on_change(info.last_publication_handle, info.current_count_change);
+  }
+  MatchedPeers peers;
+};
+
 WriterBase::WriterBase(Participant& participant, const std::string& topic, fdds::TypeSupport type,
                        std::string_view qos_role)
-    : participant_(participant), topic_(topic) {
+    : participant_(participant), listener_(std::make_unique<Listener>()), topic_(topic) {
   fdds::Topic& t = participant.topic(topic, type);
   const std::string profile = std::string(qos_role) + "_writer";
-  writer_ = participant.publisher().create_datawriter_with_profile(&t, profile);
+  // The listener hears matches only: data and every other status stay with the WaitSets.
+  writer_ = participant.publisher().create_datawriter_with_profile(&t, profile, listener_.get(),
+                                                                    fdds::StatusMask::publication_matched());
   if (writer_ == nullptr) {
     throw std::runtime_error("cannot create DDS writer on " + topic + " with profile " + profile +
                              refusal_hint(participant, "publish"));
@@ -51,6 +89,8 @@ int WriterBase::matched_count() const {
   writer_->get_publication_matched_status(status);
   return status.current_count;
 }
+
+std::vector<std::string> WriterBase::matched_participants() const { return listener_->peers.participants(); }
 
 bool WriterBase::wait_for_matched(int n, std::chrono::milliseconds timeout) const {
   return poll_until(timeout, [&] { return matched_count() >= n; });
@@ -79,25 +119,42 @@ std::string_view checked_reader_role(const TopicSpec& topic, std::string_view ro
 }
 
 ReaderBase::ReaderBase(Participant& participant, const std::string& topic, fdds::TypeSupport type,
-                       std::string_view qos_role)
-    : participant_(participant), topic_(topic) {
+                       std::string_view qos_role, std::chrono::microseconds throttle)
+    : participant_(participant), listener_(std::make_unique<Listener>()), topic_(topic) {
   fdds::Topic& t = participant.topic(topic, type);
+  fdds::TopicDescription* description = &t;
+  if (throttle.count() > 0) {
+    // A name of its own per reader: the participant may hold several throttled readers of a topic.
+    static std::atomic<unsigned> serial{0};
+    const std::string name = topic + "_throttled_" + std::to_string(serial.fetch_add(1));
+    filtered_ = participant.get().create_contentfilteredtopic(name, &t, throttle_expression(throttle), {},
+                                                              kThrottleFilterClass);
+    if (filtered_ == nullptr) throw std::runtime_error("cannot create the throttled view of DDS topic " + topic);
+    description = filtered_;
+  }
   const std::string profile = std::string(qos_role) + "_reader";
-  reader_ = participant.subscriber().create_datareader_with_profile(&t, profile);
+  reader_ = participant.subscriber().create_datareader_with_profile(description, profile, listener_.get(),
+                                                                    fdds::StatusMask::subscription_matched());
   if (reader_ == nullptr) {
+    if (filtered_ != nullptr) participant.get().delete_contentfilteredtopic(filtered_);
     throw std::runtime_error("cannot create DDS reader on " + topic + " with profile " + profile +
                              refusal_hint(participant, "subscribe to"));
   }
   reader_->get_statuscondition().set_enabled_statuses(fdds::StatusMask::data_available());
 }
 
-ReaderBase::~ReaderBase() { participant_.subscriber().delete_datareader(reader_); }
+ReaderBase::~ReaderBase() {
+  participant_.subscriber().delete_datareader(reader_);
+  if (filtered_ != nullptr) participant_.get().delete_contentfilteredtopic(filtered_);
+}
 
 int ReaderBase::matched_count() const {
   fdds::SubscriptionMatchedStatus status;
   reader_->get_subscription_matched_status(status);
   return status.current_count;
 }
+
+std::vector<std::string> ReaderBase::matched_participants() const { return listener_->peers.participants(); }
 
 bool ReaderBase::wait_for_matched(int n, std::chrono::milliseconds timeout) const {
   return poll_until(timeout, [&] { return matched_count() >= n; });

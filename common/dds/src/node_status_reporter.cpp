@@ -21,6 +21,7 @@ struct NodeStatusReporter::Impl {
     std::array<char, 64> host{};
     gethostname(host.data(), host.size() - 1);
     msg.host(host.data());
+    msg.participant(p.id());
     msg.state(static_cast<std::uint8_t>(NodeState::Starting));
   }
   Writer<spikeservo::msg::NodeStatusPubSubType> writer;
@@ -74,6 +75,11 @@ void NodeStatusReporter::publish_now() {
     eps[i].topic(e->topic_name());
     eps[i].is_writer(e->is_writer());
     eps[i].matched(static_cast<std::uint32_t>(e->matched_count()));
+    auto peers = e->matched_participants();
+    if (peers.size() > 16) peers.resize(16);  // the IDL's bound; readiness then waits, never passes wrongly
+    auto& out = eps[i].matched_participants();
+    out.clear();
+    for (const auto& id : peers) out.emplace_back(id);
   }
   impl_->writer.write(m);
   impl_->last_publish = now;

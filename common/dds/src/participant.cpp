@@ -3,9 +3,11 @@
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/dds/peers.hpp"
 #include "spikeservo/dds/security.hpp"
+#include "spikeservo/dds/throttle_filter.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
@@ -145,6 +147,9 @@ Participant::Participant(const ParticipantOptions& options)
                                                          : " (DDS-Security refused identity '" + security_identity_ +
                                                                "': see the Fast DDS error above)"));
   }
+  id_ = participant_id_of(participant_->guid().guidPrefix);
+  // Before any endpoint: this participant's writers then filter for throttled readers themselves.
+  register_throttle_filter(*participant_);
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) {
@@ -161,6 +166,13 @@ Participant::~Participant() {
     spdlog::warn("DDS: could not delete all entities of the participant");
   }
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+std::string participant_id_of(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) {
+  std::string out;
+  out.reserve(2 * prefix.size);
+  for (const auto octet : prefix.value) out += fmt::format("{:02x}", octet);
+  return out;
 }
 
 fdds::Topic& Participant::topic(const std::string& name, fdds::TypeSupport type) {

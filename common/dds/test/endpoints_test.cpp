@@ -13,6 +13,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <memory>
@@ -246,6 +247,7 @@ class FakeEndpoint final : public EndpointInfo {
   [[nodiscard]] const std::string& topic_name() const override { return topic_; }
   [[nodiscard]] bool is_writer() const override { return false; }
   [[nodiscard]] int matched_count() const override { return count_(); }
+  [[nodiscard]] std::vector<std::string> matched_participants() const override { return {}; }
 
  private:
   std::function<int()> count_;
@@ -281,8 +283,10 @@ TEST(SettledMatchesTest, AStopRequestEndsTheWaitAtOnce) {
   EXPECT_EQ(ticks, 3);
 }
 
-TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {
+TEST_F(EndpointsTest, NodeStatusReportsItsParticipantAndWhichParticipantsEachEndpointMatched) {
   Participant a(options("a")), b(options("b"));
+  ASSERT_EQ(a.id().size(), 24U);
+  ASSERT_NE(a.id(), b.id());
   Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
   NodeStatusReporter reporter(a, "node_a");
   reporter.track(writer);
@@ -305,6 +309,27 @@ TEST_F(EndpointsTest, NodeStatusReportsMatchedEndpoints) {
   EXPECT_EQ(got.endpoints()[0].topic(), "rt/test/command");
   EXPECT_TRUE(got.endpoints()[0].is_writer());
   EXPECT_EQ(got.endpoints()[0].matched(), 1U);
+  EXPECT_EQ(got.participant(), a.id());
+  ASSERT_EQ(got.endpoints()[0].matched_participants().size(), 1U);
+  EXPECT_EQ(got.endpoints()[0].matched_participants()[0], b.id()) << "the reader's participant, not the writer's own";
+}
+
+TEST_F(EndpointsTest, MatchedParticipantsFollowMatchesAndUnmatches) {
+  Participant a(options("a")), b(options("b")), c(options("c"));
+  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+  Reader<wire::CommandPubSubType> from_b(b, "rt/test/command", qos::kStream);
+  auto from_c = std::make_unique<Reader<wire::CommandPubSubType>>(c, "rt/test/command", qos::kStream);
+  // Two readers in b: b is listed once.
+  Reader<wire::CommandPubSubType> second_from_b(b, "rt/test/command", qos::kStream);
+  ASSERT_TRUE(writer.wait_for_matched(3, 10s));
+  std::vector<std::string> want{b.id(), c.id()};
+  std::sort(want.begin(), want.end());
+  EXPECT_EQ(writer.matched_participants(), want);
+  EXPECT_EQ(from_b.matched_participants(), std::vector<std::string>{a.id()});
+  from_c.reset();
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  while (writer.matched_count() > 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(writer.matched_participants(), std::vector<std::string>{b.id()});
 }
 
 TEST_F(EndpointsTest, DestroyingParticipantsLeavesNoSharedMemoryBehind) {

@@ -241,10 +241,15 @@ std::optional<SourceSelect> from_msg(const wire::SourceSelect& m) {
 }
 
 NodeReport from_msg(const wire::NodeStatus& m) {
-  NodeReport n{m.node().to_string(), m.pid(),  m.host().to_string(), m.state(), m.episode_id(),
-               m.step(),             m.uptime_s(), m.detail().to_string(), {}};
+  NodeReport n{m.node().to_string(), m.pid(),  m.host().to_string(),   m.state(), m.episode_id(),
+               m.step(),             m.uptime_s(), m.detail().to_string(), {},        m.participant().to_string()};
   n.endpoints.reserve(m.endpoints().size());
-  for (const auto& e : m.endpoints()) n.endpoints.push_back({e.topic().to_string(), e.is_writer(), e.matched()});
+  for (const auto& e : m.endpoints()) {
+    EndpointReport r{e.topic().to_string(), e.is_writer(), e.matched(), {}};
+    r.matched_participants.reserve(e.matched_participants().size());
+    for (const auto& id : e.matched_participants()) r.matched_participants.push_back(id.to_string());
+    n.endpoints.push_back(std::move(r));
+  }
   return n;
 }
 

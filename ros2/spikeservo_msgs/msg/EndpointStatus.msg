@@ -3,3 +3,4 @@
 string<=96 topic
 bool is_writer
 uint32 matched
+string<=24[<=16] matched_participants

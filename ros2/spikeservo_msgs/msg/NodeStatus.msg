@@ -10,6 +10,7 @@ uint8 STATE_STOPPING=3
 string<=64 node
 uint32 pid
 string<=64 host
+string<=24 participant
 uint8 state
 uint32 episode_id
 uint32 step

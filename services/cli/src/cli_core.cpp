@@ -51,20 +51,23 @@ std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, con
       present.push_back(&*it);
     }
   }
-  // An endpoint must have matched every wanted peer that serves its topic from the other side.
+  // An endpoint must have matched, by participant, every wanted node that serves its topic from the
+  // other side: a foreign endpoint on the topic adds to the count but is not that node.
   for (const NodeReport* n : present) {
     for (const auto& e : n->endpoints) {
-      std::uint32_t peers = 0;
       for (const NodeReport* other : present) {
         if (other == n) continue;
-        peers += static_cast<std::uint32_t>(std::count_if(other->endpoints.begin(), other->endpoints.end(),
-                                                          [&](const EndpointReport& o) {
-                                                            return o.topic == e.topic && o.is_writer != e.is_writer;
-                                                          }));
-      }
-      if (e.matched < peers) {
-        missing.push_back(fmt::format("{}: {} {} matched {} of {} peers", n->node, e.is_writer ? "writer" : "reader",
-                                      e.topic, e.matched, peers));
+        const bool serves = std::any_of(other->endpoints.begin(), other->endpoints.end(), [&](const EndpointReport& o) {
+          return o.topic == e.topic && o.is_writer != e.is_writer;
+        });
+        if (!serves) continue;
+        if (other->participant.empty()) {
+          missing.push_back(fmt::format("{}: reports no DDS participant id (an older spikeservo?)", other->node));
+        } else if (std::find(e.matched_participants.begin(), e.matched_participants.end(), other->participant) ==
+                   e.matched_participants.end()) {
+          missing.push_back(fmt::format("{}: {} {} has not matched {} ({} remote endpoints matched)", n->node,
+                                        e.is_writer ? "writer" : "reader", e.topic, other->node, e.matched));
+        }
       }
     }
   }

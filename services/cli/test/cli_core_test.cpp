@@ -14,35 +14,70 @@ namespace {
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
-NodeReport physics(std::uint32_t state_matched, std::uint32_t command_matched) {
-  return NodeReport{"physics", 1, "h", 1, 0, 0, 0, "",
-                    {{"rt/spikeservo/state", true, state_matched},
-                     {"rt/spikeservo/command", false, command_matched},
-                     {"rt/spikeservo/episode_request", false, 0}}};
+constexpr const char* kPhysicsId = "0f0000000000000000000001";
+constexpr const char* kExpertId = "0f0000000000000000000002";
+constexpr const char* kForeignId = "0f00000000000000000000ff";
+
+// An endpoint that matched these participants.
+EndpointReport endpoint(const char* topic, bool is_writer, std::vector<std::string> peers) {
+  const auto n = static_cast<std::uint32_t>(peers.size());
+  return {topic, is_writer, n, std::move(peers)};
 }
-NodeReport expert(std::uint32_t state_matched, std::uint32_t command_matched) {
+std::vector<std::string> peers_if(bool matched, const char* id) {
+  return matched ? std::vector<std::string>{id} : std::vector<std::string>{};
+}
+NodeReport physics(bool state_matched, bool command_matched) {
+  return NodeReport{"physics", 1, "h", 1, 0, 0, 0, "",
+                    {endpoint("rt/spikeservo/state", true, peers_if(state_matched, kExpertId)),
+                     endpoint("rt/spikeservo/command", false, peers_if(command_matched, kExpertId)),
+                     endpoint("rt/spikeservo/episode_request", false, {})},
+                    kPhysicsId};
+}
+NodeReport expert(bool state_matched, bool command_matched) {
   return NodeReport{"expert", 2, "h", 1, 0, 0, 0, "",
-                    {{"rt/spikeservo/state", false, state_matched}, {"rt/spikeservo/command", true, command_matched}}};
+                    {endpoint("rt/spikeservo/state", false, peers_if(state_matched, kPhysicsId)),
+                     endpoint("rt/spikeservo/command", true, peers_if(command_matched, kPhysicsId))},
+                    kExpertId};
 }
 
 TEST(MissingWiringTest, ReadyWhenEveryEndpointMatchedItsWantedPeers) {
-  EXPECT_TRUE(missing_wiring({physics(1, 1), expert(1, 1)}, {"physics", "expert"}).empty());
+  EXPECT_TRUE(missing_wiring({physics(true, true), expert(true, true)}, {"physics", "expert"}).empty());
   // Endpoints with no wanted peer (episode_request here) need no match.
-  EXPECT_TRUE(missing_wiring({physics(0, 0)}, {"physics"}).empty());
+  EXPECT_TRUE(missing_wiring({physics(false, false)}, {"physics"}).empty());
+}
+
+TEST(MissingWiringTest, AForeignEndpointOnTheTopicDoesNotStandInForAWantedNode) {
+  // Physics's command reader matched one writer, but a foreign participant's: the count says
+  // matched, the participant says not the expert.
+  NodeReport p = physics(true, false);
+  p.endpoints[1] = endpoint("rt/spikeservo/command", false, {kForeignId});
+  const auto m = missing_wiring({p, expert(true, true)}, {"physics", "expert"});
+  ASSERT_EQ(m.size(), 1U);
+  EXPECT_THAT(m[0], HasSubstr("physics: reader rt/spikeservo/command has not matched expert (1 remote endpoints matched)"));
+  p.endpoints[1].matched_participants.push_back(kExpertId);
+  EXPECT_TRUE(missing_wiring({p, expert(true, true)}, {"physics", "expert"}).empty()) << "the expert and a foreigner";
+}
+
+TEST(MissingWiringTest, ANodeWithoutAParticipantIdIsNotReady) {
+  NodeReport e = expert(true, true);
+  e.participant.clear();
+  const auto m = missing_wiring({physics(true, true), e}, {"physics", "expert"});
+  ASSERT_FALSE(m.empty());
+  EXPECT_THAT(m[0], HasSubstr("expert: reports no DDS participant id"));
 }
 
 TEST(MissingWiringTest, NamesUnseenNodesAndHalfMatchedEndpoints) {
-  EXPECT_THAT(missing_wiring({physics(1, 1)}, {"physics", "expert"}), ElementsAre(HasSubstr("expert: not seen")));
-  const auto m = missing_wiring({physics(1, 0), expert(1, 1)}, {"physics", "expert"});
+  EXPECT_THAT(missing_wiring({physics(true, true)}, {"physics", "expert"}), ElementsAre(HasSubstr("expert: not seen")));
+  const auto m = missing_wiring({physics(true, false), expert(true, true)}, {"physics", "expert"});
   ASSERT_EQ(m.size(), 1U);
-  EXPECT_THAT(m[0], HasSubstr("physics: reader rt/spikeservo/command matched 0 of 1 peers"));
+  EXPECT_THAT(m[0], HasSubstr("physics: reader rt/spikeservo/command has not matched expert (0 remote endpoints matched)"));
 }
 
 TEST(WorkerLinesTest, OneLinePerWorkerWithWhatItsPhysicsDoesAndWhichServicesAreUp) {
-  NodeReport p1{"w1/physics", 1, "h", 2, 12, 40, 0, "", {}};
-  NodeReport c1{"w1/camera", 2, "h", 1, 0, 0, 0, "", {}};
-  NodeReport e2{"w2/expert", 3, "h", 1, 0, 0, 0, "", {}};
-  NodeReport plain{"physics", 4, "h", 1, 0, 0, 0, "", {}};
+  NodeReport p1{"w1/physics", 1, "h", 2, 12, 40, 0, "", {}, ""};
+  NodeReport c1{"w1/camera", 2, "h", 1, 0, 0, 0, "", {}, ""};
+  NodeReport e2{"w2/expert", 3, "h", 1, 0, 0, 0, "", {}, ""};
+  NodeReport plain{"physics", 4, "h", 1, 0, 0, 0, "", {}, ""};
   EXPECT_THAT(worker_lines({e2, plain, c1, p1}),
               ElementsAre("worker w1: running episode 12 step 40; physics, camera up; expert, snn_inference not seen",
                           "worker w2: no physics; expert up; physics, camera, snn_inference not seen"));

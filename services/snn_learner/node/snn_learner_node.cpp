@@ -148,9 +148,9 @@ class LearnerNode {
     if (w.features.matched_count() == 0) return "no camera (Features writer)";
     // Every step needs the expert's command (the target), so its writer must be matched, not just
     // any Command writer: with snn_inference's matched first, the first request could go out
-    // before the expert even knows this learner. Whose writer matched cannot be seen
-    // (Fast DDS 2.9 has no get_matched_publication_data), so they are counted: with
-    // snn_inference on the domain (its weights reader matched), one more in every worker.
+    // before the expert even knows this learner. They are counted (naming them would take the
+    // expert's NodeStatus, as `status --wait` does): with snn_inference on the domain (its
+    // weights reader matched), one more in every worker.
     if (w.commands.matched_count() < (weights_writer_.matched_count() > 0 ? 2 : 1)) {
       return "no Command writer of the expert (with snn_inference there: a second one)";
     }

@@ -49,10 +49,10 @@ struct OnDemand {
   std::optional<dds::Reader<PubSubType>> reader;
   Clock::time_point unwatched_since{};
   template <class Topic>
-  void sync(bool watched, dds::Participant& p, const Topic& topic, const std::string& ns, std::string_view role) {
+  void sync(bool watched, dds::Participant& p, const Topic& topic, const std::string& ns, std::chrono::microseconds throttle) {
     const auto now = Clock::now();
     if (watched) {
-      if (!reader) reader.emplace(p, topic, ns, role);
+      if (!reader) reader.emplace(p, topic, ns, dds::qos::kViewer, throttle);
       unwatched_since = {};
     } else if (reader) {
       if (unwatched_since == Clock::time_point{}) unwatched_since = now;
@@ -62,22 +62,32 @@ struct OnDemand {
   static constexpr std::chrono::seconds kLinger{2};  // a client that re-subscribes at once keeps its reader
 };
 
+// The interval a per-step reader asks its writers for: half the period the hub sends at, so that
+// the hub still has a fresh sample for each message; zero (every sample) when throttling at the
+// source is off.
+std::chrono::microseconds source_interval(const ViewerConfig& cfg, double rate_hz) {
+  if (!cfg.throttle_at_source || rate_hz <= 0.0) return {};
+  return std::chrono::microseconds(static_cast<std::int64_t>(0.5e6 / rate_hz));
+}
+
 // One worker namespace's readers. The per-step ones exist only while watched, and are drained at
 // twice the stream rate instead of waking the viewer for every sample. They use the viewer QoS
 // role (best effort, newest only): a viewer never holds a writer back, and a reliable State reader
 // cost the viewer ~5 times the CPU per sample of a best-effort one (docs/viewer.md), which a
-// lockstep on two cores pays for. The path is drawn from the States it samples.
+// lockstep on two cores pays for. Throttled (dds/throttle_filter.hpp), the writers send them only
+// about twice what the hub sends on; the path is drawn from the States they let through.
 struct Space {
   Space(dds::Participant& p, const std::string& ns)
       : episode_status(p, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents),
         switches(p, dds::topics::kSourceSwitch, ns, dds::qos::kEvents) {}
   void attach(dds::WaitSet& ws) { ws.attach(episode_status.data_condition()).attach(switches.data_condition()); }
-  void sync(dds::Participant& p, const std::string& ns, const ViewerHub& hub) {
-    state.sync(hub.watched(ns, Feed::State), p, dds::topics::kState, ns, dds::qos::kViewer);
-    command.sync(hub.watched(ns, Feed::Command), p, dds::topics::kCommand, ns, dds::qos::kViewer);
-    features.sync(hub.watched(ns, Feed::Features), p, dds::topics::kFeatures, ns, dds::qos::kViewer);
-    telemetry.sync(hub.watched(ns, Feed::Telemetry), p, dds::topics::kSnnTelemetry, ns, dds::qos::kViewer);
-    image.sync(hub.watched(ns, Feed::Image), p, dds::topics::kCameraImage, ns, dds::qos::kViewer);
+  void sync(dds::Participant& p, const std::string& ns, const ViewerHub& hub, const ViewerConfig& cfg) {
+    const auto stream = source_interval(cfg, cfg.stream_rate_hz);
+    state.sync(hub.watched(ns, Feed::State), p, dds::topics::kState, ns, stream);
+    command.sync(hub.watched(ns, Feed::Command), p, dds::topics::kCommand, ns, stream);
+    features.sync(hub.watched(ns, Feed::Features), p, dds::topics::kFeatures, ns, stream);
+    telemetry.sync(hub.watched(ns, Feed::Telemetry), p, dds::topics::kSnnTelemetry, ns, stream);
+    image.sync(hub.watched(ns, Feed::Image), p, dds::topics::kCameraImage, ns, source_interval(cfg, cfg.image_rate_hz));
   }
   OnDemand<wire::StatePubSubType> state;
   OnDemand<wire::CommandPubSubType> command;
@@ -115,7 +125,7 @@ class ViewerNode {
       const std::uint64_t now = wall_ns();
       drain_node_status(now);
       for (auto& [ns, sp] : spaces_) {
-        sp->sync(participant_, ns, hub_);
+        sp->sync(participant_, ns, hub_, cfg_);
         drain(ns, *sp, now);
       }
       handle_client_messages();

@@ -116,7 +116,8 @@ struct SourceSelect {
 struct EndpointReport {
   std::string topic;
   bool is_writer = false;
-  std::uint32_t matched = 0;
+  std::uint32_t matched = 0;                       // remote endpoints, of any participant
+  std::vector<std::string> matched_participants;   // their participants' ids (NodeReport::participant)
 };
 
 struct NodeReport {
@@ -129,6 +130,7 @@ struct NodeReport {
   double uptime_s = 0.0;
   std::string detail;
   std::vector<EndpointReport> endpoints;
+  std::string participant;  // its DDS participant's GUID prefix, 24 hex digits
 };
 
 // "starting", "idle", "running", "stopping", or "?" for an unknown NodeStatus state.

@@ -9,13 +9,18 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 
 #include <chrono>
 #include <functional>
 #include <initializer_list>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace spikeservo::dds {
 
@@ -26,6 +31,22 @@ class EndpointInfo {
   [[nodiscard]] virtual const std::string& topic_name() const = 0;
   [[nodiscard]] virtual bool is_writer() const = 0;
   [[nodiscard]] virtual int matched_count() const = 0;
+  // The participants (participant_id()) of the matched remote endpoints, each once, sorted.
+  [[nodiscard]] virtual std::vector<std::string> matched_participants() const = 0;
+};
+
+// Which remote endpoints one endpoint has matched, by participant: kept from Fast DDS's match
+// callbacks (its 2.9 get_matched_subscriptions/publications are unsupported). Thread-safe: the
+// callbacks come on Fast DDS's discovery thread.
+class MatchedPeers {
+ public:
+  // A remote endpoint (its instance handle, i.e. GUID) matched (+1) or unmatched (-1).
+  void on_change(const fdds::InstanceHandle_t& remote, int change);
+  [[nodiscard]] std::vector<std::string> participants() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, int> endpoints_by_participant_;
 };
 
 class WriterBase : public EndpointInfo {
@@ -38,6 +59,7 @@ class WriterBase : public EndpointInfo {
   [[nodiscard]] const std::string& topic_name() const override { return topic_; }
   [[nodiscard]] bool is_writer() const override { return true; }
   [[nodiscard]] int matched_count() const override;
+  [[nodiscard]] std::vector<std::string> matched_participants() const override;
   // Blocks until at least `n` readers are matched or the timeout passes.
   bool wait_for_matched(int n, std::chrono::milliseconds timeout) const;
   // Blocks until every matched reliable reader acknowledged everything written so far.
@@ -49,7 +71,9 @@ class WriterBase : public EndpointInfo {
   bool write_raw(void* sample);
 
  private:
+  struct Listener;
   Participant& participant_;
+  std::unique_ptr<Listener> listener_;  // outlives writer_
   fdds::DataWriter* writer_ = nullptr;
   std::string topic_;
 };
@@ -74,7 +98,10 @@ std::string_view checked_reader_role(const TopicSpec& topic, std::string_view ro
 
 class ReaderBase : public EndpointInfo {
  public:
-  ReaderBase(Participant& participant, const std::string& topic, fdds::TypeSupport type, std::string_view qos_role);
+  // `throttle` > 0: at most one sample per that interval, dropped by the writers that know the
+  // filter before they send (spikeservo/dds/throttle_filter.hpp); 0: every sample.
+  ReaderBase(Participant& participant, const std::string& topic, fdds::TypeSupport type, std::string_view qos_role,
+             std::chrono::microseconds throttle = {});
   ~ReaderBase() override;
   ReaderBase(const ReaderBase&) = delete;
   ReaderBase& operator=(const ReaderBase&) = delete;
@@ -82,6 +109,7 @@ class ReaderBase : public EndpointInfo {
   [[nodiscard]] const std::string& topic_name() const override { return topic_; }
   [[nodiscard]] bool is_writer() const override { return false; }
   [[nodiscard]] int matched_count() const override;
+  [[nodiscard]] std::vector<std::string> matched_participants() const override;
   bool wait_for_matched(int n, std::chrono::milliseconds timeout) const;
   // Triggers while unread data is available. Attach it to a WaitSet; after a wake-up, drain the
   // reader completely (DATA_AVAILABLE is cleared by any take, not by the last one).
@@ -92,7 +120,10 @@ class ReaderBase : public EndpointInfo {
   bool take_raw(void* sample);
 
  private:
+  struct Listener;
   Participant& participant_;
+  std::unique_ptr<Listener> listener_;  // outlives reader_
+  fdds::ContentFilteredTopic* filtered_ = nullptr;  // when throttled
   fdds::DataReader* reader_ = nullptr;
   std::string topic_;
 };
@@ -102,14 +133,16 @@ class Reader final : public ReaderBase {
  public:
   using Msg = typename PubSubType::type;
   // A topic of the table in namespace `ns` (worker topics), with one of the reader roles the
-  // table lists for it (std::logic_error otherwise); empty = the table's usual one.
+  // table lists for it (std::logic_error otherwise); empty = the table's usual one. `throttle`
+  // as for ReaderBase.
   Reader(Participant& participant, const Topic<PubSubType>& topic, std::string_view ns = {},
-         std::string_view qos_role = {})
+         std::string_view qos_role = {}, std::chrono::microseconds throttle = {})
       : ReaderBase(participant, dds::topic_name(topic.spec, ns), fdds::TypeSupport(new AlignedPayload<PubSubType>()),
-                   checked_reader_role(topic.spec, qos_role)) {}
+                   checked_reader_role(topic.spec, qos_role), throttle) {}
   // Any topic name and role: for the DDS layer's own tests and benchmarks.
-  Reader(Participant& participant, const std::string& topic, std::string_view qos_role)
-      : ReaderBase(participant, topic, fdds::TypeSupport(new AlignedPayload<PubSubType>()), qos_role) {}
+  Reader(Participant& participant, const std::string& topic, std::string_view qos_role,
+         std::chrono::microseconds throttle = {})
+      : ReaderBase(participant, topic, fdds::TypeSupport(new AlignedPayload<PubSubType>()), qos_role, throttle) {}
   // Takes the next valid sample into `out`; false when none is left.
   bool take(Msg& out) { return take_raw(&out); }
 };

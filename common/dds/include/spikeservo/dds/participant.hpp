@@ -51,6 +51,9 @@ class Participant {
   [[nodiscard]] const std::string& profile() const { return profile_; }
   // The DDS-Security identity in use; empty for a profile without security.
   [[nodiscard]] const std::string& security_identity() const { return security_identity_; }
+  // This participant's GUID prefix as 24 lower-case hex digits: how NodeStatus names it, and how
+  // a peer's endpoints report matching it (participant_id_of).
+  [[nodiscard]] const std::string& id() const { return id_; }
 
   // The topic `name` of the given type, created once and shared by this participant's endpoints.
   fdds::Topic& topic(const std::string& name, fdds::TypeSupport type);
@@ -63,7 +66,11 @@ class Participant {
   int domain_id_ = 0;
   std::string profile_;
   std::string security_identity_;
+  std::string id_;
 };
+
+// The participant part (GUID prefix) of a DDS GUID, as Participant::id() writes it.
+std::string participant_id_of(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix);
 
 // Loads the profiles XML once per process (Fast DDS keeps them in a process-wide registry).
 void load_profiles(const std::filesystem::path& file);

@@ -22,7 +22,8 @@ using spikeservo::NodeReport;
 using spikeservo::node_state_name;
 
 // What keeps `wanted` from being a connected service set: nodes not seen, and endpoints that have
-// matched fewer peers than the other wanted nodes offer on that topic. Empty = ready.
+// not matched the participant of every other wanted node that serves their topic from the other
+// side (so a foreign endpoint on the topic cannot stand in for one). Empty = ready.
 std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, const std::vector<std::string>& wanted);
 
 // One line per worker namespace among `nodes`, sorted: what its physics is doing and which of its

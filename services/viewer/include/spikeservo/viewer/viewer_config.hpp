@@ -20,6 +20,10 @@ struct ViewerConfig {
   int max_trajectory_points = 2000;   // the flown path drawn in the scene; older points are thinned
   double trajectory_spacing_m = 0.005;  // a new path point only this far from the last [m]
   int max_client_backlog_kib = 4096;  // a client with more unsent data misses frames instead [KiB]
+  // The per-step topics' writers send the viewer about twice the rate it sends on and drop the
+  // rest before sending (spikeservo/dds/throttle_filter.hpp); false: every sample is delivered and
+  // thinned here (what a lockstep pays then is in docs/benchmarks.md).
+  bool throttle_at_source = true;
 
   template <class V>
   void visit(V& v) {
@@ -32,6 +36,7 @@ struct ViewerConfig {
     v("max_trajectory_points", max_trajectory_points);
     v("trajectory_spacing_m", trajectory_spacing_m);
     v("max_client_backlog_kib", max_client_backlog_kib);
+    v("throttle_at_source", throttle_at_source);
   }
   void validate(const config::Checker& at) const {
     at.require(!address.empty(), "address", "must name an IP address to listen on");
