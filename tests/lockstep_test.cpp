@@ -533,9 +533,11 @@ TEST_F(LockstepTest, StatusWaitIsNotFooledByForeignEndpointsStandingInForANamedN
     std::this_thread::sleep_for(50ms);
   }
   ASSERT_TRUE(physics) << "physics never reported matching the foreign endpoints";
-  EXPECT_EQ(std::find(physics->endpoints.front().matched_participants.begin(),
-                      physics->endpoints.front().matched_participants.end(), impostor->p.id()),
-            physics->endpoints.front().matched_participants.end());
+  for (const auto& e : physics->endpoints) {
+    if (e.topic != "rt/spikeservo/command" && e.topic != "rt/spikeservo/state") continue;
+    EXPECT_EQ(std::count(e.matched_participants.begin(), e.matched_participants.end(), impostor->p.id()), 0)
+        << e.topic << ": the impostor has no endpoints on these topics";
+  }
 
   wire::NodeStatus fake;
   fake.node("expert");
@@ -553,7 +555,8 @@ TEST_F(LockstepTest, StatusWaitIsNotFooledByForeignEndpointsStandingInForANamedN
   }
   ASSERT_TRUE(impostor->fake.write(fake));
 
-  const auto fooled = services.cli("status --wait physics,expert --timeout 4");
+  // Long enough for a new CLI participant to discover all three on a loaded machine.
+  const auto fooled = services.cli("status --wait physics,expert --timeout 15");
   EXPECT_NE(fooled.exit_code, 0) << "ready with only foreign endpoints: " << fooled.out;
   EXPECT_THAT(fooled.err, HasSubstr("physics: reader rt/spikeservo/command has not matched expert"));
   EXPECT_THAT(fooled.err, HasSubstr("physics: writer rt/spikeservo/state has not matched expert"));

@@ -18,7 +18,7 @@ namespace spikeservo::dds {
 using eprosima::fastrtps::types::ReturnCode_t;
 
 namespace {
-// Matching is rare and short; a 2 ms poll keeps the code free of listener threads.
+// Matching is rare and short: waiting for it polls every 2 ms what the match callbacks recorded.
 template <class F>
 bool poll_until(std::chrono::milliseconds timeout, F&& done) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
@@ -37,13 +37,20 @@ std::string refusal_hint(const Participant& participant, const char* action) {
 }
 }  // namespace
 
-void MatchedPeers::on_change(const fdds::InstanceHandle_t& remote, int change) {
+void MatchedPeers::on_change(const fdds::InstanceHandle_t& remote, int change, int current_count) {
   eprosima::fastrtps::rtps::GUID_t guid;
   eprosima::fastrtps::rtps::iHandle2GUID(guid, remote);
   const std::string id = participant_id_of(guid.guidPrefix);
   const std::lock_guard lock(mutex_);
+  count_ = current_count;
+  if (change == 0) return;
   const int n = (endpoints_by_participant_[id] += change);
   if (n <= 0) endpoints_by_participant_.erase(id);
+}
+
+int MatchedPeers::count() const {
+  const std::lock_guard lock(mutex_);
+  return count_;
 }
 
 std::vector<std::string> MatchedPeers::participants() const {
@@ -54,16 +61,19 @@ std::vector<std::string> MatchedPeers::participants() const {
   return out;
 }
 
+// Fast DDS resets the status's change after calling the listener; nothing else may read the
+// status (get_*_matched_status would reset it too, racing the callback), so the matched count
+// comes from here as well.
 struct WriterBase::Listener final : fdds::DataWriterListener {
   void on_publication_matched(fdds::DataWriter* /*writer*/, const fdds::PublicationMatchedStatus& info) override {
-    if (info.current_count_change != 0) peers.on_change(info.last_subscription_handle, info.current_count_change);
+    peers.on_change(info.last_subscription_handle, info.current_count_change, info.current_count);
   }
   MatchedPeers peers;
 };
 
 struct ReaderBase::Listener final : fdds::DataReaderListener {
   void on_subscription_matched(fdds::DataReader* /*reader*/, const fdds::SubscriptionMatchedStatus& info) override {
-    if (info.current_count_change != 0) peers.on_change(info.last_publication_handle, info.current_count_change);
+    peers.on_change(info.last_publication_handle, info.current_count_change, info.current_count);
   }
   MatchedPeers peers;
 };
@@ -84,11 +94,7 @@ WriterBase::WriterBase(Participant& participant, const std::string& topic, fdds:
 
 WriterBase::~WriterBase() { participant_.publisher().delete_datawriter(writer_); }
 
-int WriterBase::matched_count() const {
-  fdds::PublicationMatchedStatus status;
-  writer_->get_publication_matched_status(status);
-  return status.current_count;
-}
+int WriterBase::matched_count() const { return listener_->peers.count(); }
 
 std::vector<std::string> WriterBase::matched_participants() const { return listener_->peers.participants(); }
 
@@ -126,7 +132,10 @@ ReaderBase::ReaderBase(Participant& participant, const std::string& topic, fdds:
   if (throttle.count() > 0) {
     // A name of its own per reader: the participant may hold several throttled readers of a topic.
     static std::atomic<unsigned> serial{0};
-    const std::string name = topic + "_throttled_" + std::to_string(serial.fetch_add(1));
+    // The participant's id too: Fast DDS signs a filter by its topic's name, class and expression,
+    // and a reader takes the result of another reader's filter with the same signature. Two
+    // viewers' throttles run at different phases, so a shared signature would pass almost nothing.
+    const std::string name = topic + "_throttled_" + participant.id() + "_" + std::to_string(serial.fetch_add(1));
     filtered_ = participant.get().create_contentfilteredtopic(name, &t, throttle_expression(throttle), {},
                                                               kThrottleFilterClass);
     if (filtered_ == nullptr) throw std::runtime_error("cannot create the throttled view of DDS topic " + topic);
@@ -148,11 +157,7 @@ ReaderBase::~ReaderBase() {
   if (filtered_ != nullptr) participant_.get().delete_contentfilteredtopic(filtered_);
 }
 
-int ReaderBase::matched_count() const {
-  fdds::SubscriptionMatchedStatus status;
-  reader_->get_subscription_matched_status(status);
-  return status.current_count;
-}
+int ReaderBase::matched_count() const { return listener_->peers.count(); }
 
 std::vector<std::string> ReaderBase::matched_participants() const { return listener_->peers.participants(); }
 

@@ -76,7 +76,7 @@ void NodeStatusReporter::publish_now() {
     eps[i].is_writer(e->is_writer());
     eps[i].matched(static_cast<std::uint32_t>(e->matched_count()));
     auto peers = e->matched_participants();
-    if (peers.size() > 16) peers.resize(16);  // the IDL's bound; readiness then waits, never passes wrongly
+    if (peers.size() > 16) peers.resize(16);  // the IDL's bound; readiness then goes by the count alone
     auto& out = eps[i].matched_participants();
     out.clear();
     for (const auto& id : peers) out.emplace_back(id);

@@ -6,7 +6,6 @@
 #include <spikeservo/msg/StatePubSubTypes.h>
 
 #include <charconv>
-#include <memory>
 #include <mutex>
 
 namespace spikeservo::dds {

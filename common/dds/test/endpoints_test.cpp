@@ -1,8 +1,8 @@
+#include "domain_test_fixture.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_status_reporter.hpp"
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
-#include "spikeservo/testing/domain_lease.hpp"
 #include "spikeservo/testing/shm_files.hpp"
 
 #include <gtest/gtest.h>
@@ -25,16 +25,7 @@ namespace {
 using namespace std::chrono_literals;
 namespace wire = spikeservo::msg;
 
-class EndpointsTest : public ::testing::Test {
- protected:
-  ParticipantOptions options(const std::string& name) const {
-    ParticipantOptions o;
-    o.domain_id = lease_.id();
-    o.name = name;
-    return o;
-  }
-  testing::DomainLease lease_;
-};
+using EndpointsTest = DomainTest;
 
 TEST_F(EndpointsTest, StreamSamplesArriveInOrderAndWakeTheWaitSet) {
   Participant a(options("a")), b(options("b"));
@@ -321,15 +312,20 @@ TEST_F(EndpointsTest, MatchedParticipantsFollowMatchesAndUnmatches) {
   auto from_c = std::make_unique<Reader<wire::CommandPubSubType>>(c, "rt/test/command", qos::kStream);
   // Two readers in b: b is listed once.
   Reader<wire::CommandPubSubType> second_from_b(b, "rt/test/command", qos::kStream);
-  ASSERT_TRUE(writer.wait_for_matched(3, 10s));
   std::vector<std::string> want{b.id(), c.id()};
   std::sort(want.begin(), want.end());
-  EXPECT_EQ(writer.matched_participants(), want);
-  EXPECT_EQ(from_b.matched_participants(), std::vector<std::string>{a.id()});
+  const auto eventually = [](const auto& done) {
+    const auto deadline = std::chrono::steady_clock::now() + 20s;  // discovery on a loaded machine
+    while (!done() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+    return done();
+  };
+  EXPECT_TRUE(eventually([&] { return writer.matched_count() == 3 && writer.matched_participants() == want; }))
+      << writer.matched_count() << " matched";
+  EXPECT_TRUE(eventually([&] { return from_b.matched_participants() == std::vector<std::string>{a.id()}; }));
   from_c.reset();
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
-  while (writer.matched_count() > 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
-  EXPECT_EQ(writer.matched_participants(), std::vector<std::string>{b.id()});
+  EXPECT_TRUE(eventually([&] {
+    return writer.matched_count() == 2 && writer.matched_participants() == std::vector<std::string>{b.id()};
+  })) << writer.matched_count() << " matched";
 }
 
 TEST_F(EndpointsTest, DestroyingParticipantsLeavesNoSharedMemoryBehind) {

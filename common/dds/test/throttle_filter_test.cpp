@@ -1,8 +1,8 @@
 #include "spikeservo/dds/throttle_filter.hpp"
 
+#include "domain_test_fixture.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/topics.hpp"
-#include "spikeservo/testing/domain_lease.hpp"
 
 #include <gtest/gtest.h>
 #include <spikeservo/msg/CommandPubSubTypes.h>
@@ -38,14 +38,8 @@ TEST(SampleThrottle, PassesTheFirstThenOnePerIntervalAndEveryMustPass) {
   EXPECT_TRUE(t.pass(t0 + 40ms, false));
 }
 
-class ThrottledReaderTest : public ::testing::Test {
+class ThrottledReaderTest : public DomainTest {
  protected:
-  ParticipantOptions options(const std::string& name) const {
-    ParticipantOptions o;
-    o.domain_id = lease_.id();
-    o.name = name;
-    return o;
-  }
   // Drains `reader` until `done` or a generous deadline (the machine may be loaded).
   template <class R, class Msg, class Done>
   static void drain(R& reader, std::vector<Msg>& got, Done done) {
@@ -57,7 +51,6 @@ class ThrottledReaderTest : public ::testing::Test {
     }
     while (reader.take(m)) got.push_back(m);
   }
-  testing::DomainLease lease_;
 };
 
 TEST_F(ThrottledReaderTest, AThrottledReaderGetsAboutOneSamplePerIntervalAndAnUnthrottledOneAll) {

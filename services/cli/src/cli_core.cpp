@@ -51,23 +51,34 @@ std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, con
       present.push_back(&*it);
     }
   }
-  // An endpoint must have matched, by participant, every wanted node that serves its topic from the
-  // other side: a foreign endpoint on the topic adds to the count but is not that node.
+  for (const NodeReport* n : present) {
+    if (n->participant.empty()) missing.push_back(fmt::format("{}: reports no DDS participant id", n->node));
+  }
+  // An endpoint must have matched as many remote endpoints as the other wanted nodes serve its
+  // topic with from the other side, and, by participant, each of those nodes: a foreign endpoint
+  // on the topic adds to the count but is no wanted node's participant. A list at its bound
+  // (kMaxListedParticipants) may have left a wanted one out; the count alone decides then.
   for (const NodeReport* n : present) {
     for (const auto& e : n->endpoints) {
+      std::uint32_t peers = 0;
+      const std::size_t before = missing.size();
       for (const NodeReport* other : present) {
         if (other == n) continue;
-        const bool serves = std::any_of(other->endpoints.begin(), other->endpoints.end(), [&](const EndpointReport& o) {
-          return o.topic == e.topic && o.is_writer != e.is_writer;
-        });
-        if (!serves) continue;
-        if (other->participant.empty()) {
-          missing.push_back(fmt::format("{}: reports no DDS participant id (an older spikeservo?)", other->node));
-        } else if (std::find(e.matched_participants.begin(), e.matched_participants.end(), other->participant) ==
-                   e.matched_participants.end()) {
+        const auto serving = static_cast<std::uint32_t>(std::count_if(
+            other->endpoints.begin(), other->endpoints.end(),
+            [&](const EndpointReport& o) { return o.topic == e.topic && o.is_writer != e.is_writer; }));
+        peers += serving;
+        const bool listed = std::find(e.matched_participants.begin(), e.matched_participants.end(),
+                                      other->participant) != e.matched_participants.end();
+        const bool list_full = e.matched_participants.size() >= kMaxListedParticipants;
+        if (serving > 0 && !other->participant.empty() && !listed && !list_full) {
           missing.push_back(fmt::format("{}: {} {} has not matched {} ({} remote endpoints matched)", n->node,
                                         e.is_writer ? "writer" : "reader", e.topic, other->node, e.matched));
         }
+      }
+      if (missing.size() == before && e.matched < peers) {  // said once per endpoint
+        missing.push_back(fmt::format("{}: {} {} matched {} of {} peers", n->node, e.is_writer ? "writer" : "reader",
+                                      e.topic, e.matched, peers));
       }
     }
   }

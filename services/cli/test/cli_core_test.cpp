@@ -1,10 +1,12 @@
 #include "spikeservo/cli/cli_core.hpp"
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -58,12 +60,35 @@ TEST(MissingWiringTest, AForeignEndpointOnTheTopicDoesNotStandInForAWantedNode) 
   EXPECT_TRUE(missing_wiring({p, expert(true, true)}, {"physics", "expert"}).empty()) << "the expert and a foreigner";
 }
 
+TEST(MissingWiringTest, TwoEndpointsOfAPeerOnATopicNeedTwoMatchesNotJustItsParticipant) {
+  NodeReport e = expert(true, true);
+  e.endpoints.push_back(endpoint("rt/spikeservo/command", true, {kPhysicsId}));  // a second Command writer
+  const auto m = missing_wiring({physics(true, true), e}, {"physics", "expert"});
+  ASSERT_EQ(m.size(), 1U);
+  EXPECT_THAT(m[0], HasSubstr("physics: reader rt/spikeservo/command matched 1 of 2 peers"));
+}
+
+TEST(MissingWiringTest, AFullParticipantListLeavesTheDecisionToTheCount) {
+  // Sixteen foreign participants sort before the expert's and fill the list: the count decides.
+  NodeReport p = physics(true, true);
+  std::vector<std::string> foreigners;
+  for (int i = 0; i < 16; ++i) foreigners.push_back(fmt::format("0100000000000000000000{:02x}", i));
+  p.endpoints[1] = endpoint("rt/spikeservo/command", false, foreigners);
+  p.endpoints[1].matched = 17;
+  EXPECT_TRUE(missing_wiring({p, expert(true, true)}, {"physics", "expert"}).empty());
+  // Fifteen listed, none the expert's: the list is whole, and it says the expert is missing.
+  p.endpoints[1].matched_participants.pop_back();
+  EXPECT_FALSE(missing_wiring({p, expert(true, true)}, {"physics", "expert"}).empty());
+}
+
 TEST(MissingWiringTest, ANodeWithoutAParticipantIdIsNotReady) {
   NodeReport e = expert(true, true);
   e.participant.clear();
   const auto m = missing_wiring({physics(true, true), e}, {"physics", "expert"});
   ASSERT_FALSE(m.empty());
   EXPECT_THAT(m[0], HasSubstr("expert: reports no DDS participant id"));
+  EXPECT_EQ(std::count_if(m.begin(), m.end(), [](const std::string& l) { return l.find("participant id") != std::string::npos; }), 1)
+      << "said once, not once per endpoint";
 }
 
 TEST(MissingWiringTest, NamesUnseenNodesAndHalfMatchedEndpoints) {

@@ -35,18 +35,21 @@ class EndpointInfo {
   [[nodiscard]] virtual std::vector<std::string> matched_participants() const = 0;
 };
 
-// Which remote endpoints one endpoint has matched, by participant: kept from Fast DDS's match
-// callbacks (its 2.9 get_matched_subscriptions/publications are unsupported). Thread-safe: the
-// callbacks come on Fast DDS's discovery thread.
+// Which remote endpoints one endpoint has matched, by participant, and how many: kept from Fast
+// DDS's match callbacks (its 2.9 get_matched_subscriptions/publications are unsupported).
+// Thread-safe: the callbacks come on Fast DDS's discovery threads.
 class MatchedPeers {
  public:
-  // A remote endpoint (its instance handle, i.e. GUID) matched (+1) or unmatched (-1).
-  void on_change(const fdds::InstanceHandle_t& remote, int change);
+  // A remote endpoint (its instance handle, i.e. GUID) matched (change +1) or unmatched (-1);
+  // `current_count` is Fast DDS's count of matched endpoints after it.
+  void on_change(const fdds::InstanceHandle_t& remote, int change, int current_count);
   [[nodiscard]] std::vector<std::string> participants() const;
+  [[nodiscard]] int count() const;
 
  private:
   mutable std::mutex mutex_;
   std::map<std::string, int> endpoints_by_participant_;
+  int count_ = 0;
 };
 
 class WriterBase : public EndpointInfo {

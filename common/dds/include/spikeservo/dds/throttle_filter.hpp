@@ -1,6 +1,6 @@
 #pragma once
 // A content filter (DDS content-filtered topic, filter class kThrottleFilterClass) that lets a
-// reader ask for at most one sample per interval. Every spikeservo participant registers it, so
+// reader ask for at most one sample per interval from each writer. Every spikeservo participant registers it, so
 // the *writer* evaluates it for each such reader and never sends the samples it drops: a live
 // viewer that wants 60 samples a second costs a 2 k steps/s lockstep 60 deliveries, not 2000.
 // A participant that does not know the filter (another vendor's) sends everything, and the

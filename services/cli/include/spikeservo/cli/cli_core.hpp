@@ -8,6 +8,7 @@
 
 #include <filesystem>
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -21,9 +22,13 @@ using spikeservo::NodeReport;
 
 using spikeservo::node_state_name;
 
+// The most participants an EndpointStatus lists (idl/spikeservo/msg/NodeStatus.idl).
+inline constexpr std::size_t kMaxListedParticipants = 16;
+
 // What keeps `wanted` from being a connected service set: nodes not seen, and endpoints that have
-// not matched the participant of every other wanted node that serves their topic from the other
-// side (so a foreign endpoint on the topic cannot stand in for one). Empty = ready.
+// matched fewer endpoints than the other wanted nodes serve their topic with from the other side,
+// or not the participant of each such node (so a foreign endpoint on the topic cannot stand in
+// for one). Empty = ready.
 std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, const std::vector<std::string>& wanted);
 
 // One line per worker namespace among `nodes`, sorted: what its physics is doing and which of its
