@@ -568,6 +568,26 @@ TEST_F(LockstepTest, StatusWaitIsNotFooledByForeignEndpointsStandingInForANamedN
   ASSERT_EQ(up.exit_code, 0) << up.err;
   const auto ready = services.cli("status --wait physics,expert --timeout 60");
   EXPECT_EQ(ready.exit_code, 0) << ready.out << ready.err;
+
+  // `status --json` shows the participants the wait went by.
+  const auto st = services.cli("status --json");
+  ASSERT_EQ(st.exit_code, 0) << st.err;
+  const auto nodes_json = nlohmann::json::parse(st.out);
+  std::string expert_id;
+  for (const auto& n : nodes_json) {
+    if (n["node"] == "expert") expert_id = n["participant"];
+  }
+  ASSERT_EQ(expert_id.size(), 24U) << st.out;
+  bool listed = false;
+  for (const auto& n : nodes_json) {
+    if (n["node"] != "physics") continue;
+    EXPECT_EQ(n["participant"], physics->participant);
+    for (const auto& e : n["endpoints"]) {
+      if (e["topic"] != "rt/spikeservo/command") continue;
+      for (const auto& id : e["matched_participants"]) listed = listed || id == expert_id;
+    }
+  }
+  EXPECT_TRUE(listed) << "physics's Command reader lists the expert's participant: " << st.out;
 }
 
 TEST_F(LockstepTest, SigtermStopsEachServiceCleanlyAndFreesItsSharedMemory) {

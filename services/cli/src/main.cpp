@@ -389,8 +389,14 @@ void print_status(const std::map<std::string, NodeReport>& nodes, const std::opt
     nlohmann::ordered_json j = nlohmann::ordered_json::array();
     for (const auto& [name, n] : nodes) {
       nlohmann::ordered_json e = nlohmann::ordered_json::array();
-      for (const auto& ep : n.endpoints) e.push_back({{"topic", ep.topic}, {"writer", ep.is_writer}, {"matched", ep.matched}});
-      j.push_back({{"node", name}, {"namespace", std::string(namespace_of(name))}, {"pid", n.pid}, {"host", n.host}, {"state", std::string(node_state_name(n.state))},
+      for (const auto& ep : n.endpoints) {
+        e.push_back({{"topic", ep.topic},
+                     {"writer", ep.is_writer},
+                     {"matched", ep.matched},
+                     {"matched_participants", ep.matched_participants}});
+      }
+      j.push_back({{"node", name}, {"namespace", std::string(namespace_of(name))}, {"pid", n.pid}, {"host", n.host},
+                   {"participant", n.participant}, {"state", std::string(node_state_name(n.state))},
                    {"episode", n.episode_id}, {"step", n.step}, {"uptime_s", n.uptime_s}, {"detail", n.detail},
                    {"endpoints", e}});
     }
