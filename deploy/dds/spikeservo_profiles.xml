@@ -179,21 +179,15 @@
       </rtps>
     </participant>
 
-    <!-- Every reliable writer heartbeats every 50 ms (default 3 s), the stream writers every
-         10 ms: readers acknowledge on heartbeats, so wait_for_acknowledgments() and loss repair
-         take at most ~50 ms (10 ms for the per-step topics). -->
+    <!-- Every reliable writer heartbeats every 50 ms (default 3 s): readers acknowledge on
+         heartbeats, so wait_for_acknowledgments() and loss repair take at most ~50 ms. -->
 
     <!-- stream: one sample per control step (state, command, features, snn_telemetry). Every step
          must arrive, in order; lockstep paces the writer, and 1024 samples of history let a slow
          recorder catch up without ever blocking physics. The writer is TRANSIENT_LOCAL so that a
          recorder whose reader it matches late (discovery completes on each side at its own
          moment) still gets the episode's first steps; the lockstep readers are VOLATILE and are
-         never replayed anything. No piggybacked heartbeats: once the 1024-sample history is
-         full, Fast DDS sends one with every sample to every matched reader, each answered by an
-         acknowledgement, which cost the lockstep a third of its step rate (docs/benchmarks.md).
-         Instead these writers heartbeat every 10 ms, not 50: a reliable reader holds everything
-         after a lost sample until it is repaired, and under a flood of commands on a loaded
-         machine 50 ms repairs let a step wait seconds (SecureProfileTest's open intruder). -->
+         never replayed anything. -->
     <data_writer profile_name="stream_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
@@ -206,10 +200,9 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
         <data_sharing><kind>OFF</kind></data_sharing>
-        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
       </qos>
       <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
       </times>
     </data_writer>
     <data_reader profile_name="stream_reader">
