@@ -57,6 +57,14 @@ class LockstepTest : public ::testing::Test {
     return nlohmann::json::parse(r.out);
   }
 
+  // A participant of the default profile on `domain` that is no spikeservo service: a foreigner.
+  static dds::ParticipantOptions foreign_options(int domain, std::string name) {
+    dds::ParticipantOptions o;
+    o.domain_id = domain;
+    o.name = std::move(name);
+    return o;
+  }
+
   EpisodeRequest request(std::uint64_t seed, std::uint32_t steps, std::uint32_t id) const {
     return seeded_request(id, seed, steps, world_.task);
   }
@@ -436,10 +444,7 @@ TEST_F(LockstepTest, SelectPrintsTheEpisodeAndStepAtWhichPhysicsAppliedTheSwitch
 TEST_F(LockstepTest, ARequestThatOnlyAForeignReaderAcknowledgedIsWrittenAgainUntilPhysicsStartsIt) {
   ServiceSet services({"expert"});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
-  dds::ParticipantOptions o;
-  o.domain_id = services.domain();
-  o.name = "foreign";
-  dds::Participant foreign(o);
+  dds::Participant foreign(foreign_options(services.domain(), "foreign"));
   dds::Reader<wire::EpisodeRequestPubSubType> foreign_requests(foreign, "rt/spikeservo/episode_request", "request");
   dds::Writer<wire::EpisodeStatusPubSubType> foreign_status(foreign, "rt/spikeservo/episode_status", "events");
   auto flight = std::async(std::launch::async, [&] {
@@ -498,10 +503,7 @@ TEST_F(LockstepTest, AnEpisodeIdIsFlownOnceARepeatIsRefusedWithTheReason) {
 TEST_F(LockstepTest, StatusWaitIsNotFooledByForeignEndpointsStandingInForANamedNode) {
   ServiceSet services({"physics"});
   ASSERT_TRUE(services.ok()) << services.up_result().err;
-  dds::ParticipantOptions o;
-  o.domain_id = services.domain();
-  o.name = "foreign";
-  dds::Participant foreign(o);
+  dds::Participant foreign(foreign_options(services.domain(), "foreign"));
   dds::Writer<wire::CommandPubSubType> foreign_commands(foreign, dds::topics::kCommand);
   dds::Reader<wire::StatePubSubType> foreign_states(foreign, dds::topics::kState);
   struct Impostor {
@@ -510,8 +512,7 @@ TEST_F(LockstepTest, StatusWaitIsNotFooledByForeignEndpointsStandingInForANamedN
     dds::Reader<wire::NodeStatusPubSubType> nodes;
     dds::Writer<wire::NodeStatusPubSubType> fake;
   };
-  o.name = "impostor";
-  auto impostor = std::make_unique<Impostor>(o);
+  auto impostor = std::make_unique<Impostor>(foreign_options(services.domain(), "impostor"));
   ASSERT_TRUE(foreign_commands.wait_for_matched(1, 30s));
   ASSERT_TRUE(foreign_states.wait_for_matched(1, 30s));
 
