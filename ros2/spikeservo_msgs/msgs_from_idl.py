@@ -35,13 +35,20 @@ def strip_comments(text):
     return re.sub(r"//[^\n]*", "", text)
 
 
-def msg_type(idl_type, where):
-    """An IDL type (without array suffix) as a .msg type."""
+def msg_type(idl_type, where, bounds=None):
+    """An IDL type (without array suffix) as a .msg type. `bounds` maps a constant's scoped name
+    (`NodeStatus_Constants::MAX_ENDPOINTS`) to its value, for sequence bounds that name one: .msg
+    bounds are literals."""
     t = idl_type.strip()
-    m = re.fullmatch(r"sequence<\s*([\w:]+|string<\s*\d+\s*>)\s*(?:,\s*(\d+))?\s*>", t)
+    m = re.fullmatch(r"sequence<\s*([\w:]+|string<\s*\d+\s*>)\s*(?:,\s*(\d+|[\w:]+))?\s*>", t)
     if m:
-        inner = msg_type(m.group(1), where)
-        return f"{inner}[<={m.group(2)}]" if m.group(2) else f"{inner}[]"
+        inner = msg_type(m.group(1), where, bounds)
+        bound = m.group(2)
+        if bound and not bound.isdigit():
+            if bound not in (bounds or {}):
+                raise IdlError(f"{where}: the sequence bound '{bound}' is no constant of this file")
+            bound = bounds[bound]
+        return f"{inner}[<={bound}]" if bound else f"{inner}[]"
     m = re.fullmatch(r"string<\s*(\d+)\s*>", t)
     if m:
         return f"string<={m.group(1)}"
@@ -56,11 +63,12 @@ def parse_idl(path):
     """(structs, constants): structs maps a name to its [(msg type, field)] list, constants a type
     name to its [(msg type, NAME, value)] list. Keys (@key) are reported separately."""
     text = strip_comments(path.read_text())
-    structs, constants, keyed = {}, {}, set()
+    structs, constants, keyed, bounds = {}, {}, set(), {}
     for m in re.finditer(r"module\s+(\w+)_Constants\s*\{(.*?)\};", text, flags=re.S):
         consts = []
         for c in re.finditer(r"const\s+(\w+)\s+(\w+)\s*=\s*([^;]+);", m.group(2)):
             consts.append((msg_type(c.group(1), f"{path.name}: {c.group(2)}"), c.group(2), c.group(3).strip()))
+            bounds[f"{m.group(1)}_Constants::{c.group(2)}"] = c.group(3).strip()
         constants[m.group(1)] = consts
     for m in re.finditer(r"struct\s+(\w+)\s*\{(.*?)\};", text, flags=re.S):
         fields = []
@@ -74,7 +82,7 @@ def parse_idl(path):
             f = re.fullmatch(r"(.+?)\s+(\w+)(?:\[(\d+)\])?", decl)
             if not f:
                 raise IdlError(f"{path.name}: cannot read the field '{decl}' of {m.group(1)}")
-            t = msg_type(f.group(1), f"{path.name}: {m.group(1)}.{f.group(2)}")
+            t = msg_type(f.group(1), f"{path.name}: {m.group(1)}.{f.group(2)}", bounds)
             fields.append((f"{t}[{f.group(3)}]" if f.group(3) else t, f.group(2)))
         structs[m.group(1)] = fields
     return structs, constants, keyed

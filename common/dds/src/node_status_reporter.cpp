@@ -69,14 +69,16 @@ void NodeStatusReporter::publish_now() {
   const auto now = std::chrono::steady_clock::now();
   m.uptime_s(std::chrono::duration<double>(now - impl_->started).count());
   auto& eps = m.endpoints();
-  eps.resize(std::min<std::size_t>(impl_->endpoints.size(), 16));
+  namespace Bounds = spikeservo::msg::NodeStatus_Constants;
+  eps.resize(std::min<std::size_t>(impl_->endpoints.size(), Bounds::MAX_ENDPOINTS));
   for (std::size_t i = 0; i < eps.size(); ++i) {
     const auto* e = impl_->endpoints[i];
     eps[i].topic(e->topic_name());
     eps[i].is_writer(e->is_writer());
     eps[i].matched(static_cast<std::uint32_t>(e->matched_count()));
     auto peers = e->matched_participants();
-    if (peers.size() > 16) peers.resize(16);  // the IDL's bound; readiness then goes by the count alone
+    // A full list may leave one out; readiness then goes by the count alone.
+    if (peers.size() > Bounds::MAX_MATCHED_PARTICIPANTS) peers.resize(Bounds::MAX_MATCHED_PARTICIPANTS);
     auto& out = eps[i].matched_participants();
     out.clear();
     for (const auto& id : peers) out.emplace_back(id);

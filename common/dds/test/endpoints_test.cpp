@@ -118,8 +118,8 @@ class FloodTest : public EndpointsTest {
         : legit_p(t.options("legit")),
           flood_p(t.options("flood")),
           reader_p(t.options("reader")),
-          legit(legit_p, "rt/test/flood", qos::kStream),
-          flooder(flood_p, "rt/test/flood", qos::kStream),
+          legit(legit_p, "rt/test/flood", qos::kCommand),  // the Command writers' role
+          flooder(flood_p, "rt/test/flood", qos::kCommand),
           reader(reader_p, "rt/test/flood", role) {
       EXPECT_TRUE(legit.wait_for_matched(1, 10s) && flooder.wait_for_matched(1, 10s) && reader.wait_for_matched(2, 10s));
     }

@@ -240,6 +240,9 @@ std::optional<SourceSelect> from_msg(const wire::SourceSelect& m) {
   return s;
 }
 
+static_assert(EndpointReport::kMaxListedParticipants == wire::NodeStatus_Constants::MAX_MATCHED_PARTICIPANTS,
+              "the domain's bound is the IDL's");
+
 NodeReport from_msg(const wire::NodeStatus& m) {
   NodeReport n{m.node().to_string(), m.pid(),  m.host().to_string(),   m.state(), m.episode_id(),
                m.step(),             m.uptime_s(), m.detail().to_string(), {},        m.participant().to_string()};

@@ -27,12 +27,13 @@ def test_the_mapping_keeps_order_types_and_bounds(tmp_path):
     idl = tmp_path / "T.idl"
     idl.write_text("""
 module spikeservo { module msg {
-module T_Constants { const uint8 A = 1; };
+module T_Constants { const uint8 A = 1; const uint32 MAX_NAMES = 8; };
 struct T {
   @key string<64> name;  // a comment; with a semicolon
   double x[4];
   sequence<uint8> raw;
   sequence<Vector3, 16> points;
+  sequence<string<24>, T_Constants::MAX_NAMES> names;
   boolean ok;
   float f;
   int64 k;
@@ -41,9 +42,17 @@ struct T {
 """)
     structs, constants, keyed = msgs_from_idl.parse_idl(idl)
     assert structs["T"] == [("string<=64", "name"), ("float64[4]", "x"), ("uint8[]", "raw"),
-                            ("Vector3[<=16]", "points"), ("bool", "ok"), ("float32", "f"), ("int64", "k")]
-    assert constants["T"] == [("uint8", "A", "1")]
+                            ("Vector3[<=16]", "points"), ("string<=24[<=8]", "names"), ("bool", "ok"),
+                            ("float32", "f"), ("int64", "k")]
+    assert constants["T"] == [("uint8", "A", "1"), ("uint32", "MAX_NAMES", "8")]
     assert keyed == {"T"}
+
+
+def test_a_sequence_bound_naming_an_unknown_constant_is_an_error_naming_the_field(tmp_path):
+    idl = tmp_path / "V.idl"
+    idl.write_text("module m { struct V { sequence<uint8, V_Constants::MISSING> v; }; };")
+    with pytest.raises(msgs_from_idl.IdlError, match=r"V\.idl: V\.v: .*V_Constants::MISSING"):
+        msgs_from_idl.parse_idl(idl)
 
 
 def test_a_type_with_no_ros2_counterpart_is_an_error_naming_the_field(tmp_path):

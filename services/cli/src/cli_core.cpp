@@ -57,7 +57,7 @@ std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, con
   // An endpoint must have matched as many remote endpoints as the other wanted nodes serve its
   // topic with from the other side, and, by participant, each of those nodes: a foreign endpoint
   // on the topic adds to the count but is no wanted node's participant. A list at its bound
-  // (kMaxListedParticipants) may have left a wanted one out; the count alone decides then.
+  // (EndpointReport::kMaxListedParticipants) may have left a wanted one out; the count alone decides then.
   for (const NodeReport* n : present) {
     for (const auto& e : n->endpoints) {
       std::uint32_t peers = 0;
@@ -70,7 +70,7 @@ std::vector<std::string> missing_wiring(const std::vector<NodeReport>& seen, con
         peers += serving;
         const bool listed = std::find(e.matched_participants.begin(), e.matched_participants.end(),
                                       other->participant) != e.matched_participants.end();
-        const bool list_full = e.matched_participants.size() >= kMaxListedParticipants;
+        const bool list_full = e.matched_participants.size() >= EndpointReport::kMaxListedParticipants;
         if (serving > 0 && !other->participant.empty() && !listed && !list_full) {
           missing.push_back(fmt::format("{}: {} {} has not matched {} ({} remote endpoints matched)", n->node,
                                         e.is_writer ? "writer" : "reader", e.topic, other->node, e.matched));

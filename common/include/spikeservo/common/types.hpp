@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -114,6 +115,10 @@ struct SourceSelect {
 
 // A NodeStatus sample (idl/spikeservo/msg/NodeStatus.idl): what `spikeservo status` and the viewer show.
 struct EndpointReport {
+  // The most participants a NodeStatus lists per endpoint (the IDL's
+  // NodeStatus_Constants::MAX_MATCHED_PARTICIPANTS; the adapters check they agree). A full list
+  // may have left one out.
+  static constexpr std::size_t kMaxListedParticipants = 16;
   std::string topic;
   bool is_writer = false;
   std::uint32_t matched = 0;                       // remote endpoints, of any participant

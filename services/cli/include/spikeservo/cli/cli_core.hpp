@@ -22,9 +22,6 @@ using spikeservo::NodeReport;
 
 using spikeservo::node_state_name;
 
-// The most participants an EndpointStatus lists (idl/spikeservo/msg/NodeStatus.idl).
-inline constexpr std::size_t kMaxListedParticipants = 16;
-
 // What keeps `wanted` from being a connected service set: nodes not seen, and endpoints that have
 // matched fewer endpoints than the other wanted nodes serve their topic with from the other side,
 // or not the participant of each such node (so a foreign endpoint on the topic cannot stand in
