@@ -1,8 +1,12 @@
 // The secure profile end to end: real physics and expert binaries with their own certificates
 // and grants (deploy/security/make-certs.sh), operated by the CLI under the operator identity,
 // while an intruder on the same host and DDS domain tries to fly the vehicle.
+#include "spikeservo/dds/aligned_payload.hpp"
+#include "spikeservo/dds/participant.hpp"
 #include "spikeservo/dds/topics.hpp"
+#include "spikeservo/msgs/adapters.hpp"
 #include "spikeservo/testing/command_flood.hpp"
+#include "spikeservo/testing/fuzz.hpp"
 #include "spikeservo/testing/keystore.hpp"
 #include "spikeservo/testing/service_set.hpp"
 #include "spikeservo/testing/test_client.hpp"
@@ -11,8 +15,15 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <spikeservo/msg/CommandPubSubTypes.h>
+
 #include <chrono>
 #include <future>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 namespace spikeservo {
@@ -29,16 +40,51 @@ nlohmann::json json_line(const testing::CommandResult& r) {
 }
 
 // The intruder of these tests: a participant of the default (open) profile, without a
-// certificate, running testing::CommandFlood.
+// certificate, running testing::CommandFlood. It picks its writer's QoS, as an attacker does: the
+// services' Command QoS with Fast DDS's default heartbeat on every sample (once the history is
+// full) put back, which repairs a flood's lost samples fastest. The services turn it off; a flood
+// without it did not always get through to a loaded physics (docs/architecture.md), and the
+// control below is about security, not about the flood's QoS.
 class OpenIntruder {
  public:
   OpenIntruder(int domain, std::vector<std::uint32_t> episode_ids)
-      : client_(domain), flood_([this](const VelocityCommand& c) { client_.command(c); }, std::move(episode_ids)) {}
+      : participant_(testing::participant_options(domain, "spikeservo/intruder")),
+        writer_(participant_),
+        flood_([this](const VelocityCommand& c) { writer_.write(c); }, std::move(episode_ids)) {}
   [[nodiscard]] long sent() const { return flood_.sent(); }
 
  private:
-  TestClient client_;          // plain profile: no certificate
-  testing::CommandFlood flood_;  // declared last: stopped before the client goes
+  class EagerCommandWriter {
+   public:
+    explicit EagerCommandWriter(dds::Participant& p) : p_(p) {
+      namespace fdds = eprosima::fastdds::dds;
+      fdds::DataWriterQos qos;
+      const std::string profile = std::string(dds::topics::kCommand.spec.writer_role) + "_writer";
+      if (p.publisher().get_datawriter_qos_from_profile(profile, qos) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        throw std::runtime_error("no DDS profile " + profile);
+      }
+      qos.reliable_writer_qos().disable_heartbeat_piggyback = false;
+      auto& topic = p.topic(dds::topic_name(dds::topics::kCommand.spec),
+                            fdds::TypeSupport(new dds::AlignedPayload<spikeservo::msg::CommandPubSubType>()));
+      writer_ = p.publisher().create_datawriter(&topic, qos);
+      if (writer_ == nullptr) throw std::runtime_error("the intruder cannot create its Command writer");
+    }
+    ~EagerCommandWriter() { p_.publisher().delete_datawriter(writer_); }
+    EagerCommandWriter(const EagerCommandWriter&) = delete;
+    EagerCommandWriter& operator=(const EagerCommandWriter&) = delete;
+    void write(const VelocityCommand& c) {
+      auto m = msgs::to_msg(c);
+      writer_->write(&m);
+    }
+
+   private:
+    dds::Participant& p_;
+    eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  };
+
+  dds::Participant participant_;  // plain profile: no certificate
+  EagerCommandWriter writer_;
+  testing::CommandFlood flood_;  // declared last: stopped before the writer goes
 };
 
 class SecureProfileTest : public ::testing::Test {

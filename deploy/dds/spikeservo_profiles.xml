@@ -182,14 +182,15 @@
     <!-- Every reliable writer heartbeats every 50 ms (default 3 s): readers acknowledge on
          heartbeats, so wait_for_acknowledgments() and loss repair take at most ~50 ms. -->
 
-    <!-- stream: one sample per control step (state, features, snn_telemetry; command is below).
-         Every step must arrive, in order; lockstep paces the writer, and 1024 samples of history
-         let a slow recorder catch up without ever blocking physics. The writer is TRANSIENT_LOCAL
-         so that a recorder whose reader it matches late (discovery completes on each side at its
-         own moment) still gets the episode's first steps; the lockstep readers are VOLATILE and
-         are never replayed anything. No heartbeat with every sample once the history is full (Fast
-         DDS's default): it cost every matched reader, the viewer's too, two messages and wake-ups
-         per step; loss is repaired on the 50 ms heartbeat. -->
+    <!-- stream: one sample per control step (state, command, features, snn_telemetry). Every step
+         must arrive, in order; lockstep paces the writer, and 1024 samples of history let a slow
+         recorder catch up without ever blocking physics. The writer is TRANSIENT_LOCAL so that a
+         recorder whose reader it matches late (discovery completes on each side at its own
+         moment) still gets the episode's first steps; the lockstep readers are VOLATILE and are
+         never replayed anything. No heartbeat with every sample once the history is full (Fast
+         DDS's default): it cost every matched reader, a viewer's too, messages and wake-ups each
+         step, and one sample per step gains nothing from it; loss is repaired on the 50 ms
+         heartbeat (docs/architecture.md). -->
     <data_writer profile_name="stream_writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
@@ -219,28 +220,6 @@
       </qos>
     </data_reader>
 
-    <!-- command: the Command writers (expert, snn_inference, an EXTERNAL source). As stream_writer,
-         but with Fast DDS's heartbeat on every sample once the history is full: several writers,
-         and a flood, compete for physics's lockstep reader, which refuses samples when full; with
-         only the periodic heartbeat, a command flood on a loaded machine starved the lockstep
-         (docs/architecture.md). Its readers use the stream reader roles. -->
-    <data_writer profile_name="command_writer">
-      <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>1024</depth></historyQos>
-      </topic>
-      <qos>
-        <reliability>
-          <kind>RELIABLE</kind>
-          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
-        </reliability>
-        <durability><kind>TRANSIENT_LOCAL</kind></durability>
-        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
-        <data_sharing><kind>OFF</kind></data_sharing>
-      </qos>
-      <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
-      </times>
-    </data_writer>
 
     <!-- lockstep: the readers a lockstep step waits on (physics's Command and Features, the
          expert's and the camera's State, snn_inference's Features). As stream_reader, but KEEP_ALL

@@ -27,6 +27,16 @@ namespace wire = spikeservo::msg;
 
 using EndpointsTest = DomainTest;
 
+TEST_F(EndpointsTest, StreamWritersHeartbeatOnTheirPeriodOnlyNotWithEverySample) {
+  // The heartbeat on every sample cost every matched reader wake-ups each step (docs/architecture.md).
+  Participant a(options("a"));
+  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
+  const auto q = writer.get().get_qos().reliable_writer_qos();
+  EXPECT_TRUE(q.disable_heartbeat_piggyback);
+  EXPECT_EQ(q.times.heartbeatPeriod.seconds, 0);
+  EXPECT_EQ(q.times.heartbeatPeriod.nanosec, 50'000'000U);
+}
+
 TEST_F(EndpointsTest, StreamSamplesArriveInOrderAndWakeTheWaitSet) {
   Participant a(options("a")), b(options("b"));
   Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
@@ -118,8 +128,8 @@ class FloodTest : public EndpointsTest {
         : legit_p(t.options("legit")),
           flood_p(t.options("flood")),
           reader_p(t.options("reader")),
-          legit(legit_p, "rt/test/flood", qos::kCommand),  // the Command writers' role
-          flooder(flood_p, "rt/test/flood", qos::kCommand),
+          legit(legit_p, "rt/test/flood", qos::kStream),
+          flooder(flood_p, "rt/test/flood", qos::kStream),
           reader(reader_p, "rt/test/flood", role) {
       EXPECT_TRUE(legit.wait_for_matched(1, 10s) && flooder.wait_for_matched(1, 10s) && reader.wait_for_matched(2, 10s));
     }

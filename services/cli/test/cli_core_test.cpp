@@ -69,14 +69,15 @@ TEST(MissingWiringTest, TwoEndpointsOfAPeerOnATopicNeedTwoMatchesNotJustItsParti
 }
 
 TEST(MissingWiringTest, AFullParticipantListLeavesTheDecisionToTheCount) {
-  // Sixteen foreign participants sort before the expert's and fill the list: the count decides.
+  // Foreign participants sort before the expert's and fill the list: the count decides.
+  constexpr auto kFull = EndpointReport::kMaxListedParticipants;
   NodeReport p = physics(true, true);
   std::vector<std::string> foreigners;
-  for (int i = 0; i < 16; ++i) foreigners.push_back(fmt::format("0100000000000000000000{:02x}", i));
+  for (std::size_t i = 0; i < kFull; ++i) foreigners.push_back(fmt::format("0100000000000000000000{:02x}", i));
   p.endpoints[1] = endpoint("rt/spikeservo/command", false, foreigners);
-  p.endpoints[1].matched = 17;
+  p.endpoints[1].matched = kFull + 1;
   EXPECT_TRUE(missing_wiring({p, expert(true, true)}, {"physics", "expert"}).empty());
-  // Fifteen listed, none the expert's: the list is whole, and it says the expert is missing.
+  // One fewer listed, none the expert's: the list is whole, and it says the expert is missing.
   p.endpoints[1].matched_participants.pop_back();
   EXPECT_FALSE(missing_wiring({p, expert(true, true)}, {"physics", "expert"}).empty());
 }

@@ -34,15 +34,11 @@
 namespace spikeservo::dds {
 
 namespace qos {
-// Per-step lockstep data (state, features, telemetry; their readers also read command):
-// reliable, deep history; the writers keep it for late-matching recorders (transient-local).
-// Loss is repaired on the periodic heartbeat only: a heartbeat with every sample cost each
-// matched reader two messages per step (docs/architecture.md).
+// Per-step lockstep data (state, command, features, telemetry): reliable, deep history; the
+// writers keep it for late-matching recorders (transient-local). Loss is repaired on the periodic
+// heartbeat only: a heartbeat with every sample cost every matched reader, a viewer's too,
+// messages and wake-ups each step (docs/architecture.md).
 inline constexpr std::string_view kStream = "stream";
-// The Command writers: stream, plus a heartbeat with every sample once the history is full.
-// Several writers (and a flood) compete for physics's Command reader; without those heartbeats a
-// flood on a loaded machine starved the lockstep. A writer role; its readers are stream's.
-inline constexpr std::string_view kCommand = "command";
 // The readers a lockstep step waits on (physics: Command, Features; expert and camera: State;
 // snn_inference: Features): reliable, volatile, and an unread sample is never evicted by later
 // ones (a flood on the topic once evicted the active source's Command); a full reader makes
@@ -102,7 +98,7 @@ inline constexpr Topic<StatePubSubType> kState{
     {"spikeservo/state", "spikeservo::msg::State", Scope::Worker, qos::kStream,
      {qos::kLockstep, qos::kRecorder, qos::kStream, qos::kViewer}, {"physics"}}};
 inline constexpr Topic<CommandPubSubType> kCommand{
-    {"spikeservo/command", "spikeservo::msg::Command", Scope::Worker, qos::kCommand,
+    {"spikeservo/command", "spikeservo::msg::Command", Scope::Worker, qos::kStream,
      {qos::kLockstep, qos::kRecorder, qos::kStream, qos::kViewer}, {"expert", "snn_inference"}}};
 inline constexpr Topic<FeaturesPubSubType> kFeatures{
     {"spikeservo/features", "spikeservo::msg::Features", Scope::Worker, qos::kStream,
