@@ -14,5 +14,5 @@ add_subdirectory(msgs)
 spikeservo_unit_test(common_test
   SOURCES test/config_test.cpp test/world_config_test.cpp test/rng_test.cpp test/service_options_test.cpp
           test/types_test.cpp test/episode_tracker_test.cpp test/episode_progress_test.cpp
-          test/domain_json_test.cpp
+          test/domain_json_test.cpp test/process_tuning_test.cpp
   DEPS spikeservo_common)

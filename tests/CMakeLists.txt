@@ -51,7 +51,7 @@ add_dependencies(interop_test spikeservo spikeservo_physics spikeservo_expert sp
 # The viewer against Foxglove's own client (Node.js, tests/viewer_client; deploy/setup.sh installs it).
 spikeservo_unit_test(viewer_test
   SOURCES viewer_test.cpp
-  DEPS spikeservo_test_support nlohmann_json::nlohmann_json
+  DEPS spikeservo_test_support spikeservo_common nlohmann_json::nlohmann_json
   LABELS multiprocess
   TIMEOUT 600)  # above its two cases' own limits (240 s each)
 add_dependencies(viewer_test spikeservo spikeservo_physics spikeservo_expert spikeservo_camera spikeservo_viewer)

@@ -9,7 +9,6 @@
 #include "spikeservo/testing/fuzz.hpp"
 #include "spikeservo/testing/keystore.hpp"
 #include "spikeservo/testing/service_set.hpp"
-#include "spikeservo/testing/test_client.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -32,7 +31,6 @@ namespace {
 using namespace std::chrono_literals;
 using ::testing::HasSubstr;
 using testing::ServiceSet;
-using testing::TestClient;
 
 nlohmann::json json_line(const testing::CommandResult& r) {
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << "one JSON line: " << r.out << r.err;

@@ -357,7 +357,22 @@ TEST(SnnServicesTest, ALearnerWithoutPhysicsFailsClearlyAfterItsConnectTimeout) 
                                       30s);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err + r.out, HasSubstr("no worker found on DDS domain " + std::to_string(lease.id())));
-  EXPECT_THAT(r.err + r.out, HasSubstr("the default namespace: no physics (EpisodeRequest reader)"));
+  EXPECT_THAT(r.err + r.out, HasSubstr("the default namespace: no physics (EpisodeRequest reader; no NodeStatus from physics)"));
+}
+
+TEST(SnnServicesTest, AForeignCommandWriterDoesNotStandInForTheExpertTheLearnerWaitsForItByName) {
+  ServiceSet services({"physics", "camera"}, {{"physics", kPhysicsArgs}});
+  ASSERT_TRUE(services.ok()) << services.up_result().err;
+  TestClient foreign(services.domain());  // a Command writer on the expert's topic, no NodeStatus
+  ASSERT_TRUE(foreign.writers_matched());
+  const testing::TempDir dir("spikeservo-learner");
+  const auto r = testing::run_command((services.env_prefix() + " ") + testing::bin_path("spikeservo_snn_learner") +
+                                          " --episodes 2 --set connect_timeout_s=15 --run-dir " + shell_quote(dir.path().string()),
+                                      90s);
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_THAT(r.err + r.out, HasSubstr("the default namespace: no expert (Command writer; no NodeStatus from expert)"));
+  const auto log = dir.path() / "train_log.jsonl";
+  EXPECT_TRUE(!std::filesystem::exists(log) || testing::read_jsonl(log).empty()) << "no episode was flown";
 }
 
 TEST(SnnServicesTest, SnnInferenceWithoutWeightsDoesNotAnswerSoTheWatchdogHoldsAndTheEpisodeEndsSourceLost) {

@@ -5,7 +5,9 @@ image_rate_hz: 10             # camera frames per second, at most (0 = none)
 stream_rate_hz: 30            # state, command, features, telemetry: messages per channel and second, at most
 scene_rate_hz: 10             # 3-D scene and transform updates per second, at most
 jpeg_quality: 80
+image_downsample: 2           # camera pixels per sent pixel, per axis: 640 x 480 goes out as 320 x 240 (1 = full size)
 max_trajectory_points: 2000
 trajectory_spacing_m: 0.005
 max_client_backlog_kib: 4096  # a client that falls this far behind misses messages; the flight never waits
 throttle_at_source: true      # writers drop what the viewer would thin before sending it (docs/viewer.md)
+niceness: 10                  # all the viewer's threads; the lockstep's services run first on busy CPUs (docs/viewer.md)

@@ -220,7 +220,6 @@
       </qos>
     </data_reader>
 
-
     <!-- lockstep: the readers a lockstep step waits on (physics's Command and Features, the
          expert's and the camera's State, snn_inference's Features). As stream_reader, but KEEP_ALL
          up to 1024 unread samples: a later sample never evicts an unread one. With KEEP_LAST, a

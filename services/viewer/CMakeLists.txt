@@ -7,11 +7,12 @@ spikeservo_library(spikeservo_foxglove_server
 set_target_properties(spikeservo_foxglove_server PROPERTIES CXX_STANDARD 17)
 
 spikeservo_library(spikeservo_viewer_core
-  SOURCES src/viewer_hub.cpp
-  PUBLIC_DEPS spikeservo_common spikeservo_foxglove_server nlohmann_json::nlohmann_json)
+  SOURCES src/viewer_hub.cpp src/camera_jpeg_encoder.cpp
+  PUBLIC_DEPS spikeservo_common spikeservo_foxglove_server spikeservo_evaluator_core nlohmann_json::nlohmann_json
+              opencv_imgcodecs opencv_imgproc)
 
 spikeservo_unit_test(viewer_core_test
-  SOURCES test/viewer_hub_test.cpp
+  SOURCES test/viewer_hub_test.cpp test/camera_jpeg_encoder_test.cpp
   DEPS spikeservo_viewer_core)
 
 spikeservo_unit_test(foxglove_server_test
@@ -23,7 +24,7 @@ endif()
 
 spikeservo_library(spikeservo_viewer_node
   SOURCES node/viewer_node.cpp
-  PUBLIC_DEPS spikeservo_viewer_core spikeservo_dds spikeservo_msg_adapters spikeservo_evaluator_node opencv_imgcodecs)
+  PUBLIC_DEPS spikeservo_viewer_core spikeservo_dds spikeservo_msg_adapters spikeservo_evaluator_node)
 target_include_directories(spikeservo_viewer_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 spikeservo_executable(spikeservo_viewer SOURCES main.cpp DEPS spikeservo_viewer_node)

@@ -115,13 +115,17 @@ void BM_MultiProcessLockstep(benchmark::State& state, const std::string& profile
 }
 // The viewer's cost to the lockstep (physics, expert and the camera, whose images the viewer
 // sends): no viewer (mode 0), the viewer with no client (1), the viewer with Foxglove's own
-// client subscribed to every channel (2), and the same with the writers' throttle off, every
-// sample delivered to the viewer (3); each on services of its own in this one run.
+// client subscribed to every channel (2), the same with the writers' throttle off, every
+// sample delivered to the viewer (3), and mode 2 with the viewer at the services' priority
+// (niceness 0 instead of the shipped 10) (4); each on services of its own in this one run.
 void BM_MultiProcessLockstepViewer(benchmark::State& state) {
   const auto mode = state.range(1);
   std::vector<std::string> which{"physics", "expert", "camera"};
   if (mode > 0) which.emplace_back("viewer");
-  setenv("SPIKESERVO_ARGS_VIEWER", mode == 3 ? "--set port=0 --set throttle_at_source=false" : "--set port=0", 1);
+  const char* viewer_args = mode == 3 ? "--set port=0 --set throttle_at_source=false"
+                            : mode == 4 ? "--set port=0 --set niceness=0"
+                                        : "--set port=0";
+  setenv("SPIKESERVO_ARGS_VIEWER", viewer_args, 1);
   Rig rig("spikeservo_local", which);
   pid_t client = -1;
   const std::string ready = "/tmp/spikeservo-viewer-bench-" + std::to_string(getpid());
@@ -276,7 +280,7 @@ BENCHMARK_CAPTURE(BM_MultiProcessLockstepAcrossHosts, secure_peers, std::string(
 
 BENCHMARK(BM_MultiProcessLockstepViewer)
     ->ArgNames({"steps", "viewer"})
-    ->Args({2000, 0})->Args({2000, 1})->Args({2000, 2})->Args({2000, 3})
+    ->Args({2000, 0})->Args({2000, 1})->Args({2000, 2})->Args({2000, 3})->Args({2000, 4})
     ->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 BENCHMARK(BM_MultiProcessLockstepCameraInLoop)->Arg(600)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(5.0);

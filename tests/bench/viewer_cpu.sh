@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Where the CPU goes when the live viewer watches a lockstep: starts physics, expert and camera
 # (and the viewer with Foxglove's client tests/viewer_client/subscribe_all.mjs, unless --no-viewer)
-# on a private DDS domain, flies three 2000-step expert episodes with `spikeservo episode`, and
-# prints each episode's steps/s and each process's CPU time over them (/proc utime + stime, in
-# 10 ms ticks). One line per run; compare lines of one session only.
+# on a private DDS domain, flies 2000-step expert episodes with `spikeservo episode` (3, or
+# --episodes N), and prints each episode's steps/s and each process's CPU time over them
+# (/proc utime + stime, in 10 ms ticks). One line per run; compare lines of one session only.
 #
-#   tests/bench/viewer_cpu.sh [--no-viewer] [--only TOPIC,TOPIC...] [--set key=value ...]
+#   tests/bench/viewer_cpu.sh [--no-viewer] [--episodes N] [--only TOPIC,TOPIC...] [--set key=value ...]
 #
 # --only subscribes the client to those channels (e.g. /spikeservo/state); --set goes to the
 # viewer (e.g. --set throttle_at_source=false). SPIKESERVO_DDS_PROFILE and SPIKESERVO_DDS_PROFILES
@@ -13,16 +13,18 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 source "$here/../../deploy/lib.sh"
-viewer=1 only= sets=()
+viewer=1 only= sets=() episodes=3
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-viewer) viewer=0; shift ;;
     --only) only=$2; shift 2 ;;
+    --episodes) episodes=$2; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
     -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     *) die "unknown option $1 (see --help)" ;;
   esac
 done
+case $episodes in ''|*[!0-9]*|0) die "--episodes takes a count of 1 or more, not '$episodes'" ;; esac
 build=${SPIKESERVO_BUILD_DIR:-$root/build}
 work=$(mktemp -d)
 export SPIKESERVO_DOMAIN=${SPIKESERVO_DOMAIN:-$(( 100 + $$ % 100 ))} SPIKESERVO_RUN_DIR=$work/run
@@ -54,7 +56,7 @@ for s in "${services[@]}"; do pid[$s]=$(cat "$SPIKESERVO_RUN_DIR/$s.pid"); done
 ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
 for k in "${!pid[@]}"; do before[$k]=$(ticks "${pid[$k]}"); done
 rates=
-for seed in 1 2 3; do
+for seed in $(seq "$episodes"); do
   out=$("$build/bin/spikeservo" episode --steps 2000 --seed "$seed" 2>/dev/null)
   rates+=" $(/usr/bin/python3 -c 'import json,sys; print(round(json.loads(sys.argv[1])["steps_per_s"]))' "$out")"
 done

@@ -61,6 +61,11 @@ std::vector<std::string> MatchedPeers::participants() const {
   return out;
 }
 
+bool MatchedPeers::has(const std::string& participant) const {
+  const std::lock_guard lock(mutex_);
+  return endpoints_by_participant_.count(participant) > 0;
+}
+
 // Fast DDS resets the status's change after calling the listener; nothing else may read the
 // status (get_*_matched_status would reset it too, racing the callback), so the matched count
 // comes from here as well.
@@ -97,6 +102,7 @@ WriterBase::~WriterBase() { participant_.publisher().delete_datawriter(writer_);
 int WriterBase::matched_count() const { return listener_->peers.count(); }
 
 std::vector<std::string> WriterBase::matched_participants() const { return listener_->peers.participants(); }
+bool WriterBase::matched_participant(const std::string& id) const { return listener_->peers.has(id); }
 
 bool WriterBase::wait_for_matched(int n, std::chrono::milliseconds timeout) const {
   return poll_until(timeout, [&] { return matched_count() >= n; });
@@ -160,6 +166,7 @@ ReaderBase::~ReaderBase() {
 int ReaderBase::matched_count() const { return listener_->peers.count(); }
 
 std::vector<std::string> ReaderBase::matched_participants() const { return listener_->peers.participants(); }
+bool ReaderBase::matched_participant(const std::string& id) const { return listener_->peers.has(id); }
 
 bool ReaderBase::wait_for_matched(int n, std::chrono::milliseconds timeout) const {
   return poll_until(timeout, [&] { return matched_count() >= n; });

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <thread>
 
@@ -29,12 +30,18 @@ using EndpointsTest = DomainTest;
 
 TEST_F(EndpointsTest, StreamWritersHeartbeatOnTheirPeriodOnlyNotWithEverySample) {
   // The heartbeat on every sample cost every matched reader wake-ups each step (docs/architecture.md).
+  // Each per-step topic's writer as the services make it, from the topic table.
   Participant a(options("a"));
-  Writer<wire::CommandPubSubType> writer(a, "rt/test/command", qos::kStream);
-  const auto q = writer.get().get_qos().reliable_writer_qos();
-  EXPECT_TRUE(q.disable_heartbeat_piggyback);
-  EXPECT_EQ(q.times.heartbeatPeriod.seconds, 0);
-  EXPECT_EQ(q.times.heartbeatPeriod.nanosec, 50'000'000U);
+  Writer<wire::StatePubSubType> state(a, topics::kState);
+  Writer<wire::CommandPubSubType> command(a, topics::kCommand);
+  Writer<wire::FeaturesPubSubType> features(a, topics::kFeatures);
+  Writer<wire::SnnTelemetryPubSubType> telemetry(a, topics::kSnnTelemetry);
+  for (WriterBase* w : std::initializer_list<WriterBase*>{&state, &command, &features, &telemetry}) {
+    const auto q = w->get().get_qos().reliable_writer_qos();
+    EXPECT_TRUE(q.disable_heartbeat_piggyback) << w->topic_name();
+    EXPECT_EQ(q.times.heartbeatPeriod.seconds, 0) << w->topic_name();
+    EXPECT_EQ(q.times.heartbeatPeriod.nanosec, 50'000'000U) << w->topic_name();
+  }
 }
 
 TEST_F(EndpointsTest, StreamSamplesArriveInOrderAndWakeTheWaitSet) {

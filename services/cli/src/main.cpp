@@ -12,6 +12,7 @@
 #include "spikeservo/common/paths.hpp"
 #include "spikeservo/common/service_options.hpp"
 #include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_directory.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
@@ -38,7 +39,6 @@
 #include <spikeservo/msg/CameraImagePubSubTypes.h>
 #include <spikeservo/msg/EpisodeRequestPubSubTypes.h>
 #include <spikeservo/msg/EpisodeStatusPubSubTypes.h>
-#include <spikeservo/msg/NodeStatusPubSubTypes.h>
 #include <spikeservo/msg/SnnWeightsPubSubTypes.h>
 #include <spikeservo/msg/SourceSelectPubSubTypes.h>
 #include <spikeservo/msg/StatePubSubTypes.h>
@@ -421,11 +421,11 @@ void print_status(const std::map<std::string, NodeReport>& nodes, const std::opt
 
 int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   dds::Participant p(rt.participant);
-  dds::Reader<wire::NodeStatusPubSubType> nodes_reader(p, dds::topics::kNodeStatus);
+  dds::NodeDirectory directory(p);
   dds::Reader<wire::EpisodeStatusPubSubType> episodes_reader(p, dds::topics::kEpisodeStatus, rt.ns, dds::qos::kEvents);
   dds::WaitSet ws;
-  ws.attach(nodes_reader.data_condition()).attach(rt.shutdown->guard());
-  std::map<std::string, NodeReport> nodes;
+  ws.attach(directory.data_condition()).attach(rt.shutdown->guard());
+  const std::map<std::string, NodeReport>& nodes = directory.nodes();
   std::optional<EpisodeStatus> last;
   const bool waiting = !a.wait_for.empty();
   const auto start = Clock::now();
@@ -436,8 +436,7 @@ int status(const StatusArgs& a, const CliConfig& cfg, dds::NodeRuntime& rt) {
   std::vector<std::string> missing;
   while (!rt.shutdown->requested()) {
     ws.wait(100ms);
-    wire::NodeStatus m;
-    while (nodes_reader.take(m)) nodes[m.node().to_string()] = msgs::from_msg(m);
+    directory.update();
     wire::EpisodeStatus e;
     while (episodes_reader.take(e)) {
       if (auto s = msgs::from_msg(e); s && s->event == EpisodeEvent::Finished) last = s;

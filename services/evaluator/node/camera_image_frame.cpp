@@ -7,13 +7,17 @@
 
 namespace spikeservo::evaluator {
 
-cv::Mat annotated_camera_image(const msg::CameraImage& m) {
+cv::Mat camera_image_view(const msg::CameraImage& m) {
   if (m.encoding().to_string() != "mono8" || m.data().size() != static_cast<std::size_t>(m.row_stride()) * m.height() ||
       m.row_stride() < m.width() || m.width() == 0 || m.height() == 0) {
     throw std::runtime_error("camera image is malformed (" + m.encoding().to_string() + ")");
   }
-  // The Mat only views the sample's bytes; annotate_frame copies them into its result.
-  const cv::Mat grey(m.height(), m.width(), CV_8UC1, const_cast<std::uint8_t*>(m.data().data()), m.row_stride());
+  return {m.height(), m.width(), CV_8UC1, const_cast<std::uint8_t*>(m.data().data()), m.row_stride()};
+}
+
+cv::Mat annotated_camera_image(const msg::CameraImage& m) {
+  // The view only borrows the sample's bytes; annotate_frame copies them into its result.
+  const cv::Mat grey = camera_image_view(m);
   std::array<float, 8> corners{};
   std::copy(m.corners_px().begin(), m.corners_px().end(), corners.begin());
   return annotated_frame(grey, m.episode_id(), m.step(), m.visible(), corners);

@@ -8,7 +8,11 @@
 
 namespace spikeservo::evaluator {
 
-// Throws std::runtime_error for a malformed sample (not mono8, or data not height x row_stride).
+// The sample's pixels as a mono8 Mat that views them (valid while `m` is unchanged). Throws
+// std::runtime_error for a malformed sample (not mono8, or data not height x row_stride).
+cv::Mat camera_image_view(const msg::CameraImage& m);
+
+// The sample annotated; throws as camera_image_view.
 cv::Mat annotated_camera_image(const msg::CameraImage& m);
 
 }  // namespace spikeservo::evaluator

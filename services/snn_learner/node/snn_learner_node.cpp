@@ -5,6 +5,7 @@
 #include "spikeservo/common/worker_namespace.hpp"
 #include "spikeservo/common/episode_ids.hpp"
 #include "spikeservo/dds/endpoints.hpp"
+#include "spikeservo/dds/node_directory.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
 #include "spikeservo/dds/node_status_reporter.hpp"
 #include "spikeservo/dds/topics.hpp"
@@ -71,6 +72,7 @@ class LearnerNode {
         learner_(learner),
         participant_(rt.participant),
         weights_writer_(participant_, dds::topics::kSnnWeights),
+        nodes_(participant_),
         reporter_(participant_, rt.node),
         tty_(isatty(STDOUT_FILENO) == 1) {
     const std::uint32_t n = learner.config().workers;
@@ -86,7 +88,7 @@ class LearnerNode {
       }
       ws_.attach(w->features.data_condition()).attach(w->commands.data_condition()).attach(w->status.data_condition());
     }
-    ws_.attach(shutdown_.guard());
+    ws_.attach(nodes_.data_condition()).attach(shutdown_.guard());
   }
 
   int run() {
@@ -140,24 +142,32 @@ class LearnerNode {
   }
 
  private:
-  // What a worker still lacks before it can fly (nullopt: nothing). Physics takes its requests,
-  // its camera and expert supply the samples.
+  // What a worker still lacks before it can fly (nullopt: nothing): each peer by name, its
+  // NodeStatus giving its participant, and that participant matched on the topic. Physics takes
+  // its requests, its camera and expert supply the samples. A foreign endpoint on a topic (a test
+  // client, an operator tool) is no named node's participant and stands in for none.
   [[nodiscard]] std::optional<std::string> lacking(const WorkerLink& w) const {
-    if (w.requests.matched_count() == 0) return "no physics (EpisodeRequest reader)";
-    if (w.status.matched_count() == 0) return "no physics (EpisodeStatus writer)";
-    if (w.features.matched_count() == 0) return "no camera (Features writer)";
-    // Every step needs the expert's command (the target), so its writer must be matched, not just
-    // any Command writer: with snn_inference's matched first, the first request could go out
-    // before the expert even knows this learner. They are counted (naming them would take the
-    // expert's NodeStatus, as `status --wait` does): with snn_inference on the domain (its
-    // weights reader matched), one more in every worker.
-    if (w.commands.matched_count() < (weights_writer_.matched_count() > 0 ? 2 : 1)) {
-      return "no Command writer of the expert (with snn_inference there: a second one)";
-    }
-    // With DAgger the SNN flies from the first planned episode on: snn_inference must have the
-    // announced weights before that episode's request, so it has to be matched first.
-    if (learner_.config().dagger.beta > 0.0 && weights_writer_.matched_count() == 0) {
-      return "no snn_inference (SnnWeights reader; needed for DAgger)";
+    const auto node = [&](std::string_view kind) { return qualified_node_name(w.ns, kind); };
+    const auto missing = [&](std::string_view kind, std::string_view endpoint) {
+      return fmt::format("no {} ({}{})", kind, endpoint,
+                         nodes_.find(node(kind)) == nullptr ? "; no NodeStatus from " + node(kind) : std::string());
+    };
+    if (!nodes_.matched(w.requests, node("physics"))) return missing("physics", "EpisodeRequest reader");
+    if (!nodes_.matched(w.status, node("physics"))) return missing("physics", "EpisodeStatus writer");
+    if (!nodes_.matched(w.features, node("camera"))) return missing("camera", "Features writer");
+    // Every step needs the expert's command (the target): its own writer must be matched before
+    // the first request, or that episode's first commands could go to no one.
+    if (!nodes_.matched(w.commands, node("expert"))) return missing("expert", "Command writer");
+    // With DAgger the SNN flies from the first planned episode on: this worker's snn_inference
+    // must have the announced weights before that episode's request, and its commands must reach
+    // the recorder.
+    if (learner_.config().dagger.beta > 0.0) {
+      if (!nodes_.matched(weights_writer_, node("snn_inference"))) {
+        return missing("snn_inference", "SnnWeights reader; needed for DAgger");
+      }
+      if (!nodes_.matched(w.commands, node("snn_inference"))) {
+        return missing("snn_inference", "Command writer; needed for DAgger");
+      }
     }
     return std::nullopt;
   }
@@ -176,6 +186,7 @@ class LearnerNode {
         if (shutdown_.requested()) return false;
         reporter_.publish_if_due();
         ws_.wait_until(std::min(deadline, Clock::now() + 50ms));
+        nodes_.update();
         for (auto& w : workers_) discard(*w);
       }
       present.clear();
@@ -239,6 +250,7 @@ class LearnerNode {
   }
 
   void poll(WorkerLink& w, Clock::time_point now) {
+    nodes_.update();
     drain(w, now);
     if (!w.up) {
       // Back once every peer it needs has been matched for kMatchSettle, and not before a lease
@@ -254,7 +266,7 @@ class LearnerNode {
       spdlog::info("worker {} is there: it flies from its next episode", w.name());
       return;
     }
-    if (!ready(w)) return fail(w, w.requests.matched_count() == 0 ? "its physics is gone" : "a service of it is gone");
+    if (const auto lack = lacking(w)) return fail(w, "a service of it is gone: " + *lack);
     if (!w.attempt) return;
     if (w.progress.resend_due(now)) w.requests.write(msgs::to_msg(w.request));
     const auto& finished = w.progress.finished();
@@ -322,6 +334,7 @@ class LearnerNode {
   SnnLearner& learner_;
   dds::Participant participant_;
   dds::Writer<wire::SnnWeightsPubSubType> weights_writer_;
+  dds::NodeDirectory nodes_;  // who the peers lacking() names are
   dds::NodeStatusReporter reporter_;
   std::vector<std::unique_ptr<WorkerLink>> workers_;
   dds::WaitSet ws_;

@@ -1,9 +1,11 @@
 // The viewer's per-sample cost on the DDS thread: what every State costs when nobody watches
-// (the path only), when a client watches (JSON State, transform and scene at their rates), and
-// a camera image (annotation excluded: JPEG bytes to base64 JSON).
+// (the path only), when a client watches (JSON State, transform and scene at their rates), a
+// camera image (JPEG bytes to base64 JSON), and making that JPEG from the camera's frame.
+#include "spikeservo/viewer/camera_jpeg_encoder.hpp"
 #include "spikeservo/viewer/viewer_hub.hpp"
 
 #include <benchmark/benchmark.h>
+#include <opencv2/imgproc.hpp>
 #include "spikeservo/common/benchmark_main.hpp"
 
 #include <set>
@@ -70,6 +72,37 @@ void BM_ViewerHubImage(benchmark::State& state) {
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * jpeg.size()));
 }
 BENCHMARK(BM_ViewerHubImage);
+
+// One camera frame to the JPEG the viewer sends: shrunk by the arg per axis (1 = the camera's
+// 640 x 480, 2 = the shipped 320 x 240), annotated, encoded at quality 80. The frame stands in for
+// a rendered one: a lit gradient, the marker's dark square with a white inner cell, and the
+// renderer's pixel noise (sigma 2 grey levels, deploy/config/camera.yaml).
+void BM_CameraJpegEncode(benchmark::State& state) {
+  cv::Mat grey(480, 640, CV_8UC1);
+  for (int y = 0; y < grey.rows; ++y) {
+    for (int x = 0; x < grey.cols; ++x) grey.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(90 + (x + y) / 16);
+  }
+  cv::rectangle(grey, cv::Rect(260, 180, 120, 120), cv::Scalar(20), cv::FILLED);
+  cv::rectangle(grey, cv::Rect(290, 210, 30, 30), cv::Scalar(235), cv::FILLED);
+  cv::Mat noise(grey.size(), CV_16SC1);
+  cv::RNG rng(1);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
+  cv::Mat noisy;
+  grey.convertTo(noisy, CV_16SC1);
+  noisy += noise;
+  noisy.convertTo(grey, CV_8UC1);
+  const std::array<float, 8> corners{260, 180, 380, 180, 380, 300, 260, 300};
+  CameraJpegEncoder encoder(static_cast<int>(state.range(0)), 80);
+  std::size_t bytes = 0;
+  std::uint32_t step = 0;
+  for (auto _ : state) {
+    const auto& jpeg = encoder.encode(grey, 1, step++, true, corners);
+    bytes = jpeg.size();
+    benchmark::DoNotOptimize(jpeg.data());
+  }
+  state.counters["jpeg_bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_CameraJpegEncode)->ArgName("downsample")->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace spikeservo::viewer

@@ -1,6 +1,7 @@
 #include "viewer_node.hpp"
 
 #include "node/camera_image_frame.hpp"
+#include "spikeservo/common/process_tuning.hpp"
 #include "spikeservo/common/worker_namespace.hpp"
 #include "spikeservo/dds/endpoints.hpp"
 #include "spikeservo/dds/node_runtime.hpp"
@@ -9,11 +10,11 @@
 #include "spikeservo/dds/topics.hpp"
 #include "spikeservo/dds/wait_set.hpp"
 #include "spikeservo/msgs/adapters.hpp"
+#include "spikeservo/viewer/camera_jpeg_encoder.hpp"
 #include "spikeservo/viewer/viewer_hub.hpp"
 
 #include <fastdds/dds/core/condition/GuardCondition.hpp>
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -108,7 +109,8 @@ class ViewerNode {
         node_status_reader_(participant_, dds::topics::kNodeStatus, {}, dds::qos::kLatched),
         reporter_(participant_, rt.node),
         server_(server_options(cfg, allow_control), [this](const ClientMessage& m) { queue(m); }),
-        hub_(cfg, world, topic_names(), server_) {
+        hub_(cfg, world, topic_names(), server_),
+        jpeg_(cfg.image_downsample, cfg.jpeg_quality) {
     reporter_.track(node_status_reader_);
     ws_.attach(shutdown_.guard()).attach(wake_).attach(node_status_reader_.data_condition());
     add_namespace(rt.ns);
@@ -211,10 +213,12 @@ class ViewerNode {
     while (sp.image.reader && sp.image.reader->take(image_msg_)) {
       if (!hub_.image_due(ns, now)) continue;
       try {
-        const cv::Mat annotated = evaluator::annotated_camera_image(image_msg_);
-        jpeg_.clear();
-        cv::imencode(".jpg", annotated, jpeg_, {cv::IMWRITE_JPEG_QUALITY, cfg_.jpeg_quality});
-        hub_.on_camera_jpeg(ns, jpeg_, now);
+        std::array<float, 8> corners{};
+        std::copy(image_msg_.corners_px().begin(), image_msg_.corners_px().end(), corners.begin());
+        hub_.on_camera_jpeg(ns,
+                            jpeg_.encode(evaluator::camera_image_view(image_msg_), image_msg_.episode_id(),
+                                         image_msg_.step(), image_msg_.visible(), corners),
+                            now);
       } catch (const std::exception& ex) {
         spdlog::warn("viewer: skipping a camera image: {}", ex.what());
       }
@@ -359,7 +363,7 @@ class ViewerNode {
   std::map<std::string, Request> requests_;  // by requested_by
   wire::State state_msg_;
   wire::CameraImage image_msg_;
-  std::vector<std::uint8_t> jpeg_;
+  CameraJpegEncoder jpeg_;
 };
 
 }  // namespace
@@ -369,6 +373,10 @@ int run_viewer_node(const ViewerOptions& options) {
   const auto cfg = options.service.load_config<ViewerConfig>();
   if (options.service.print_config_if_requested(cfg)) return 0;
   dds::NodeRuntime rt = dds::make_node_runtime(options.service);
+  // Before the participant, so that every thread Fast DDS starts inherits it.
+  if (const auto err = lower_process_priority(cfg.niceness); !err.empty()) {
+    spdlog::warn("viewer: {}; it keeps its priority", err);
+  }
   ViewerNode node(rt, cfg, world, options.allow_control);
   node.run();
   return 0;

@@ -11,6 +11,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <initializer_list>
@@ -33,6 +34,11 @@ class EndpointInfo {
   [[nodiscard]] virtual int matched_count() const = 0;
   // The participants (participant_id()) of the matched remote endpoints, each once, sorted.
   [[nodiscard]] virtual std::vector<std::string> matched_participants() const = 0;
+  // Whether a matched remote endpoint belongs to participant `id`; without copying the list.
+  [[nodiscard]] virtual bool matched_participant(const std::string& id) const {
+    const auto all = matched_participants();
+    return std::binary_search(all.begin(), all.end(), id);
+  }
 };
 
 // Which remote endpoints one endpoint has matched, by participant, and how many: kept from Fast
@@ -44,6 +50,7 @@ class MatchedPeers {
   // `current_count` is Fast DDS's count of matched endpoints after it.
   void on_change(const fdds::InstanceHandle_t& remote, int change, int current_count);
   [[nodiscard]] std::vector<std::string> participants() const;
+  [[nodiscard]] bool has(const std::string& participant) const;
   [[nodiscard]] int count() const;
 
  private:
@@ -63,6 +70,7 @@ class WriterBase : public EndpointInfo {
   [[nodiscard]] bool is_writer() const override { return true; }
   [[nodiscard]] int matched_count() const override;
   [[nodiscard]] std::vector<std::string> matched_participants() const override;
+  [[nodiscard]] bool matched_participant(const std::string& id) const override;
   // Blocks until at least `n` readers are matched or the timeout passes.
   bool wait_for_matched(int n, std::chrono::milliseconds timeout) const;
   // Blocks until every matched reliable reader acknowledged everything written so far.
@@ -113,6 +121,7 @@ class ReaderBase : public EndpointInfo {
   [[nodiscard]] bool is_writer() const override { return false; }
   [[nodiscard]] int matched_count() const override;
   [[nodiscard]] std::vector<std::string> matched_participants() const override;
+  [[nodiscard]] bool matched_participant(const std::string& id) const override;
   bool wait_for_matched(int n, std::chrono::milliseconds timeout) const;
   // Triggers while unread data is available. Attach it to a WaitSet; after a wake-up, drain the
   // reader completely (DATA_AVAILABLE is cleared by any take, not by the last one).
