@@ -34,11 +34,16 @@ int redness(const cv::Mat& bgr, int x, int y) {
   return best;
 }
 
-TEST(CameraJpegEncoderTest, DownsampleTwoSendsAQuarterOfThePixelsWithTheOutlineOnTheShrunkCorners) {
+// The square's frame as the viewer would send it, decoded.
+cv::Mat sent(int downsample, bool visible) {
   std::array<float, 8> corners{};
   const cv::Mat grey = frame_with_square(corners);
-  CameraJpegEncoder encoder(2, 80);
-  const cv::Mat out = decode(encoder.encode(grey, 7, 42, true, corners));
+  CameraJpegEncoder encoder(downsample, 80);
+  return decode(encoder.encode(grey, 7, 42, visible, corners));
+}
+
+TEST(CameraJpegEncoderTest, DownsampleTwoSendsAQuarterOfThePixelsWithTheOutlineOnTheShrunkCorners) {
+  const cv::Mat out = sent(2, true);
   ASSERT_FALSE(out.empty());
   EXPECT_EQ(out.cols, 320);
   EXPECT_EQ(out.rows, 240);
@@ -48,22 +53,13 @@ TEST(CameraJpegEncoderTest, DownsampleTwoSendsAQuarterOfThePixelsWithTheOutlineO
 }
 
 TEST(CameraJpegEncoderTest, DownsampleOneSendsTheFrameAsPublished) {
-  std::array<float, 8> corners{};
-  const cv::Mat grey = frame_with_square(corners);
-  CameraJpegEncoder encoder(1, 80);
-  const cv::Mat out = decode(encoder.encode(grey, 7, 42, true, corners));
+  const cv::Mat out = sent(1, true);
   EXPECT_EQ(out.cols, 640);
   EXPECT_EQ(out.rows, 480);
   EXPECT_GT(redness(out, 460, 200), 60);
 }
 
-TEST(CameraJpegEncoderTest, ALostMarkerIsSentWithoutAnOutline) {
-  std::array<float, 8> corners{};
-  const cv::Mat grey = frame_with_square(corners);
-  CameraJpegEncoder encoder(2, 80);
-  const cv::Mat out = decode(encoder.encode(grey, 7, 42, false, corners));
-  EXPECT_LT(redness(out, 230, 100), 20);
-}
+TEST(CameraJpegEncoderTest, ALostMarkerIsSentWithoutAnOutline) { EXPECT_LT(redness(sent(2, false), 230, 100), 20); }
 
 TEST(CameraJpegEncoderTest, TheBytesAreReusedAndEachCallEncodesItsOwnFrame) {
   std::array<float, 8> corners{};
