@@ -59,6 +59,11 @@ nlohmann::json run_client(bool allow_control, int image_downsample) {
   const int expected = std::max(10, getpriority(PRIO_PROCESS, 0));
   EXPECT_GE(niceness.size(), 3U) << "the viewer's threads";
   for (const int n : niceness) EXPECT_EQ(n, expected) << "a viewer thread's niceness";
+  // up.sh starts it in a session of its own: with autogroups, that session's niceness is what
+  // weighs it against the services' sessions.
+  if (const auto group = autogroup_niceness(services.pid("viewer"))) {
+    EXPECT_EQ(*group, 10) << "the viewer's autogroup";
+  }
   testing::TempDir work("spikeservo-viewer");
   const std::string cmd = services.env_prefix() + " node " + (client_dir() / "check_viewer.mjs").string() +
                           " --url ws://127.0.0.1:" + std::to_string(port) + " --cli " +

@@ -1,11 +1,14 @@
 #include "spikeservo/common/process_tuning.hpp"
 
+#include <fcntl.h>
 #include <malloc.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <system_error>
 
@@ -18,10 +21,35 @@ std::vector<int> thread_ids(int pid) {
   std::vector<int> tids;
   std::error_code ec;
   const std::filesystem::path dir = pid == 0 ? "/proc/self/task" : fmt::format("/proc/{}/task", pid);
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    tids.push_back(std::stoi(entry.path().filename().string()));
+  // A process that ends while it is listed leaves a short or empty list, not an exception.
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    tids.push_back(std::stoi(it->path().filename().string()));
   }
   return tids;
+}
+
+// -1: the thread is gone.
+int niceness_of(int tid) {
+  errno = 0;
+  const int n = getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
+  return n == -1 && errno != 0 ? -100 : n;
+}
+
+// With autogroups (sched(7)) the scheduler first shares the CPUs between sessions, by the
+// autogroup's own niceness, and a thread's niceness only ranks it within its session. deploy/up.sh
+// starts every service in a session of its own (setsid), so the viewer's threads alone would
+// compete on equal terms with physics's. A session leader lowers its autogroup too; any other
+// process would lower its whole terminal's, and leaves it.
+std::string lower_own_autogroup(int niceness) {
+  if (getsid(0) != getpid()) return "";
+  const auto current = autogroup_niceness(0);
+  if (!current || *current >= niceness) return "";  // no autogroups, or already nicer
+  const int fd = ::open("/proc/self/autogroup", O_WRONLY | O_CLOEXEC);
+  const std::string text = std::to_string(niceness);
+  const bool ok = fd >= 0 && ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+  const int err = errno;
+  if (fd >= 0) ::close(fd);
+  return ok ? "" : fmt::format("cannot set this session's autogroup niceness to {}: {}", niceness, std::strerror(err));
 }
 
 }  // namespace
@@ -33,28 +61,37 @@ void keep_heap_resident() {
 
 std::string lower_process_priority(int niceness) {
   if (niceness < 0 || niceness > 19) return fmt::format("niceness {} is outside [0, 19]", niceness);
-  // On Linux PRIO_PROCESS with a thread id means that one thread (setpriority(2), BUGS).
-  for (const int tid : thread_ids(0)) {
-    errno = 0;
-    const int current = getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
-    if (current == -1 && errno != 0) continue;  // the thread ended meanwhile
-    if (current >= niceness) continue;
-    if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), niceness) != 0 && errno != ESRCH) {
-      return fmt::format("cannot set thread {}'s niceness to {}: {}", tid, niceness, std::strerror(errno));
+  // On Linux PRIO_PROCESS with a thread id means that one thread (setpriority(2), BUGS). A thread
+  // not yet lowered may start another meanwhile, so passes repeat until one changes nothing.
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (const int tid : thread_ids(0)) {
+      const int current = niceness_of(tid);
+      if (current == -100 || current >= niceness) continue;
+      if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), niceness) != 0) {
+        if (errno == ESRCH) continue;  // it ended meanwhile
+        return fmt::format("cannot set thread {}'s niceness to {}: {}", tid, niceness, std::strerror(errno));
+      }
+      changed = true;
     }
   }
-  return "";
+  return lower_own_autogroup(niceness);
 }
 
 std::vector<int> thread_niceness(int pid) {
   std::vector<int> out;
   for (const int tid : thread_ids(pid)) {
-    errno = 0;
-    const int n = getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
-    if (n == -1 && errno != 0) continue;  // the thread ended meanwhile
-    out.push_back(n);
+    if (const int n = niceness_of(tid); n != -100) out.push_back(n);
   }
   return out;
+}
+
+std::optional<int> autogroup_niceness(int pid) {
+  std::ifstream f(pid == 0 ? std::string("/proc/self/autogroup") : fmt::format("/proc/{}/autogroup", pid));
+  std::string name, word;
+  int n = 0;
+  if (!(f >> name >> word >> n) || word != "nice") return std::nullopt;
+  return n;
 }
 
 }  // namespace spikeservo

@@ -15,13 +15,21 @@ namespace spikeservo {
 namespace {
 
 // Runs `body` in a child process, which returns 0 when its checks held; the test process keeps
-// its own niceness (without CAP_SYS_NICE it could never lower it again).
+// its own niceness (without CAP_SYS_NICE it could never lower it again). -1: fork failed.
 template <class F>
 int in_child(F body) {
   const pid_t pid = fork();
-  if (pid == 0) _exit(body());
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    int code = 101;
+    try {
+      code = body();
+    } catch (...) {  // never back into gtest in the child
+    }
+    _exit(code);
+  }
   int status = 0;
-  waitpid(pid, &status, 0);
+  if (waitpid(pid, &status, 0) != pid) return -2;
   return WIFEXITED(status) ? WEXITSTATUS(status) : 100;
 }
 
@@ -72,6 +80,21 @@ TEST(ProcessTuningTest, AThreadAlreadyNicerKeepsItsOwnNiceness) {
   EXPECT_EQ(code, 0) << "1: setup, 2: refused, 3: lowered to the asked niceness";
 }
 
+TEST(ProcessTuningTest, ASessionLeaderLowersItsAutogroupAndAnotherProcessLeavesItsSessionsAlone) {
+  if (!autogroup_niceness(0)) GTEST_SKIP() << "this kernel groups no sessions (sched_autogroup_enabled)";
+  const int before = *autogroup_niceness(0);
+  const int target = std::min(before + 4, 19);
+  const int leader = in_child([target] {
+    if (setsid() < 0) return 1;  // a session, and so an autogroup, of its own
+    if (!lower_process_priority(target).empty()) return 2;
+    return autogroup_niceness(0) == target ? 0 : 3;
+  });
+  EXPECT_EQ(leader, 0) << "1: setsid, 2: refused, 3: the autogroup kept its niceness";
+  const int member = in_child([target] { return lower_process_priority(target).empty() ? 0 : 2; });
+  EXPECT_EQ(member, 0);
+  EXPECT_EQ(autogroup_niceness(0), before) << "a process that leads no session changed its session's autogroup";
+}
+
 TEST(ProcessTuningTest, ANicenessOutsideZeroToNineteenIsRefusedAndNothingChanges) {
   const auto before = thread_niceness(0);
   EXPECT_NE(lower_process_priority(20).find("outside [0, 19]"), std::string::npos);
@@ -82,8 +105,9 @@ TEST(ProcessTuningTest, ANicenessOutsideZeroToNineteenIsRefusedAndNothingChanges
 TEST(ProcessTuningTest, AnotherProcesssThreadsAreReadAndAnEndedOneGivesNone) {
   EXPECT_FALSE(thread_niceness(getpid()).empty());
   const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
   if (pid == 0) _exit(0);
-  waitpid(pid, nullptr, 0);
+  ASSERT_EQ(waitpid(pid, nullptr, 0), pid);
   EXPECT_TRUE(thread_niceness(pid).empty());
 }
 

@@ -62,6 +62,25 @@ TEST_F(NodeDirectoryTest, AReaderMatchedANodeOnlyOnceItMatchedThatNodesParticipa
   EXPECT_EQ(commands.matched_count(), 1);
 }
 
+TEST_F(NodeDirectoryTest, ADuplicateThatReportsOnceDoesNotHideTheNodeThatRuns) {
+  Participant expert_p(options("expert")), learner_p(options("learner"));
+  NodeDirectory nodes(learner_p);
+  Reader<wire::CommandPubSubType> commands(learner_p, topics::kCommand, "", qos::kRecorder);
+  Writer<wire::CommandPubSubType> expert_commands(expert_p, topics::kCommand);
+  NodeStatusReporter reporter(expert_p, "expert");
+  reporter.publish_now();
+  ASSERT_TRUE(wait_for_report(nodes, "expert", expert_p.id()));
+  ASSERT_TRUE(eventually([&] { return nodes.matched(commands, "expert"); }));
+  {
+    Participant duplicate(options("expert-2"));  // as a second expert does before it refuses to run
+    NodeStatusReporter second(duplicate, "expert");
+    second.publish_now();
+    ASSERT_TRUE(wait_for_report(nodes, "expert", duplicate.id()));
+    EXPECT_TRUE(nodes.matched(commands, "expert")) << "the running expert's writer still counts";
+  }
+  EXPECT_TRUE(nodes.matched(commands, "expert"));
+}
+
 TEST_F(NodeDirectoryTest, ARestartedNodesNewestReportReplacesItsOldParticipant) {
   Participant learner_p(options("learner"));
   NodeDirectory nodes(learner_p);

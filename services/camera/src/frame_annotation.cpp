@@ -18,7 +18,13 @@ cv::Mat annotate_frame(const cv::Mat& grey, const FrameMarks& marks) {
     cv::circle(out, quad[0], 4, cv::Scalar(0, 255, 0), -1, cv::LINE_AA);
   }
   cv::drawMarker(out, cv::Point(out.cols / 2, out.rows / 2), cv::Scalar(255, 128, 0), cv::MARKER_CROSS, 16, 1);
-  cv::putText(out, marks.label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
+  // Scale 0.5 on a full-size frame; smaller, down to 0.3, until the label fits a shrunk one.
+  double scale = 0.5;
+  int baseline = 0;
+  while (scale > 0.3 && cv::getTextSize(marks.label, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width > out.cols - 16) {
+    scale -= 0.05;
+  }
+  cv::putText(out, marks.label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
   return out;
 }
 

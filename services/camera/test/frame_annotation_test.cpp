@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <stdexcept>
+#include <string>
 
 namespace spikeservo::camera {
 namespace {
@@ -30,6 +31,27 @@ TEST(FrameAnnotation, DrawsTheDetectedQuadOnlyWhenTheMarkerIsVisible) {
   EXPECT_EQ(seen.at<cv::Vec3b>(120, 150), cv::Vec3b(128, 128, 128)) << "the inside is the frame";
   marks.visible = false;
   EXPECT_EQ(red_pixels(annotate_frame(grey, marks)), 0);
+}
+
+// Label pixels (yellow, BGR 0 255 255, anti-aliased) in columns [c0, c1) of the label's band.
+int label_pixels(const cv::Mat& bgr, int c0, int c1) {
+  int n = 0;
+  for (int r = 4; r < 28; ++r) {
+    for (int c = c0; c < c1; ++c) {
+      const auto& p = bgr.at<cv::Vec3b>(r, c);
+      n += (p[1] > 120 && p[2] > 120 && p[0] < 60) ? 1 : 0;
+    }
+  }
+  return n;
+}
+
+TEST(FrameAnnotation, ALongLabelIsShrunkToFitANarrowFrameAndKeptAtFullSizeOnAWideOne) {
+  const std::string label = "episode 1073741824 step 1999: marker seen";  // the longest the evaluator writes
+  const cv::Mat narrow = annotate_frame(cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)), {false, {}, label});
+  EXPECT_GT(label_pixels(narrow, 8, 160), 50) << "the label is drawn";
+  EXPECT_EQ(label_pixels(narrow, 312, 320), 0) << "and ends before the right edge";
+  const cv::Mat wide = annotate_frame(cv::Mat(480, 640, CV_8UC1, cv::Scalar(0)), {false, {}, label});
+  EXPECT_GT(label_pixels(wide, 320, 400), 20) << "at scale 0.5 it runs past the middle of a 640 px frame";
 }
 
 TEST(FrameAnnotation, RejectsAFrameThatIsNotMono8) {

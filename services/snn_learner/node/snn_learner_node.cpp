@@ -88,7 +88,7 @@ class LearnerNode {
       }
       ws_.attach(w->features.data_condition()).attach(w->commands.data_condition()).attach(w->status.data_condition());
     }
-    ws_.attach(nodes_.data_condition()).attach(shutdown_.guard());
+    ws_.attach(shutdown_.guard());  // NodeStatus is read on every wake-up, at least every kPeriod
   }
 
   int run() {
@@ -159,15 +159,9 @@ class LearnerNode {
     // the first request, or that episode's first commands could go to no one.
     if (!nodes_.matched(w.commands, node("expert"))) return missing("expert", "Command writer");
     // With DAgger the SNN flies from the first planned episode on: this worker's snn_inference
-    // must have the announced weights before that episode's request, and its commands must reach
-    // the recorder.
-    if (learner_.config().dagger.beta > 0.0) {
-      if (!nodes_.matched(weights_writer_, node("snn_inference"))) {
-        return missing("snn_inference", "SnnWeights reader; needed for DAgger");
-      }
-      if (!nodes_.matched(w.commands, node("snn_inference"))) {
-        return missing("snn_inference", "Command writer; needed for DAgger");
-      }
+    // must have the announced weights before that episode's request.
+    if (learner_.config().dagger.beta > 0.0 && !nodes_.matched(weights_writer_, node("snn_inference"))) {
+      return missing("snn_inference", "SnnWeights reader; needed for DAgger");
     }
     return std::nullopt;
   }

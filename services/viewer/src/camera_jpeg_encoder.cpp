@@ -28,7 +28,13 @@ const std::vector<std::uint8_t>& CameraJpegEncoder::encode(const cv::Mat& grey, 
   if (downsample_ > 1) {
     // INTER_AREA averages each block, as the camera's own image.downsample does.
     cv::resize(grey, small_, cv::Size(grey.cols / downsample_, grey.rows / downsample_), 0, 0, cv::INTER_AREA);
-    for (float& c : corners_px) c /= static_cast<float>(downsample_);
+    // Per axis, by the sizes themselves: a side not divisible by the downsample shrinks a little more.
+    const float sx = static_cast<float>(small_.cols) / static_cast<float>(grey.cols);
+    const float sy = static_cast<float>(small_.rows) / static_cast<float>(grey.rows);
+    for (std::size_t i = 0; i < corners_px.size(); i += 2) {
+      corners_px[i] *= sx;
+      corners_px[i + 1] *= sy;
+    }
     frame = &small_;
   }
   const cv::Mat annotated = evaluator::annotated_frame(*frame, episode_id, step, visible, corners_px);

@@ -61,7 +61,7 @@ TEST(CameraJpegEncoderTest, DownsampleOneSendsTheFrameAsPublished) {
 
 TEST(CameraJpegEncoderTest, ALostMarkerIsSentWithoutAnOutline) { EXPECT_LT(redness(sent(2, false), 230, 100), 20); }
 
-TEST(CameraJpegEncoderTest, TheBytesAreReusedAndEachCallEncodesItsOwnFrame) {
+TEST(CameraJpegEncoderTest, EachCallEncodesItsOwnFrame) {
   std::array<float, 8> corners{};
   const cv::Mat grey = frame_with_square(corners);
   CameraJpegEncoder encoder(2, 80);

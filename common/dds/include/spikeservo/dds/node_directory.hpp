@@ -11,6 +11,7 @@
 
 #include <map>
 #include <string>
+#include <vector>
 
 namespace spikeservo::dds {
 
@@ -18,15 +19,16 @@ class NodeDirectory {
  public:
   explicit NodeDirectory(Participant& participant);
 
-  // Takes every NodeStatus received since the last call (the newest report of each node wins);
-  // returns whether any arrived.
+  // Takes every NodeStatus received since the last call; returns whether any arrived.
   bool update();
-  // Every node seen so far, by qualified name ("w1/expert"), with its latest report.
+  // Every node seen so far, by qualified name ("w1/expert"), with its newest report.
   [[nodiscard]] const std::map<std::string, NodeReport>& nodes() const { return nodes_; }
   // nullptr until `node` has reported.
   [[nodiscard]] const NodeReport* find(const std::string& node) const;
-  // Whether `endpoint` (this process's) has matched an endpoint of `node`'s participant. False
-  // while `node` has not reported, or reported no participant.
+  // Whether `endpoint` (this process's) has matched an endpoint of a participant that reported as
+  // `node`. Every participant that did counts, not only the newest: a second node of the name
+  // reports once before it refuses to run (NodeStatusReporter::refuse_duplicate), and must not
+  // hide the one that runs. One that has gone no longer matches. False while none reported.
   [[nodiscard]] bool matched(const EndpointInfo& endpoint, const std::string& node) const;
   // Triggers while a NodeStatus is unread (attach it to a WaitSet; update() drains it).
   [[nodiscard]] fdds::StatusCondition& data_condition() { return reader_.data_condition(); }
@@ -35,6 +37,7 @@ class NodeDirectory {
   Reader<spikeservo::msg::NodeStatusPubSubType> reader_;
   spikeservo::msg::NodeStatus msg_;
   std::map<std::string, NodeReport> nodes_;
+  std::map<std::string, std::vector<std::string>> participants_;  // of each node name, as reported
 };
 
 }  // namespace spikeservo::dds

@@ -27,9 +27,9 @@ struct ViewerConfig {
   // rest before sending (spikeservo/dds/throttle_filter.hpp); false: every sample is delivered and
   // thinned here (what a lockstep pays then is in docs/benchmarks.md).
   bool throttle_at_source = true;
-  // The viewer's least scheduling niceness [0, 19], on all its threads: on CPUs the lockstep's
-  // services keep busy, they run first and the viewer takes what is left (docs/viewer.md).
-  // 0: as started.
+  // The viewer's least scheduling niceness [0, 19], on all its threads and, when it leads its own
+  // session (deploy/up.sh), its autogroup: on CPUs the lockstep's services keep busy, they get the
+  // larger share (docs/viewer.md). 0: as started.
   int niceness = 10;
 
   template <class V>
