@@ -8,6 +8,7 @@
 #include "spikeservo/testing/temp_dir.hpp"
 
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -61,7 +62,9 @@ nlohmann::json run_client(bool allow_control, int image_downsample) {
   for (const int n : niceness) EXPECT_EQ(n, expected) << "a viewer thread's niceness";
   // up.sh starts it in a session of its own: with autogroups, that session's niceness is what
   // weighs it against the services' sessions.
-  if (const auto group = autogroup_niceness(services.pid("viewer"))) {
+  const pid_t viewer = services.pid("viewer");
+  EXPECT_EQ(getsid(viewer), viewer) << "up.sh starts the viewer in a session of its own";
+  if (const auto group = autogroup_niceness(viewer); group && getsid(viewer) == viewer) {
     EXPECT_EQ(*group, 10) << "the viewer's autogroup";
   }
   testing::TempDir work("spikeservo-viewer");

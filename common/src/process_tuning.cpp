@@ -6,11 +6,13 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <system_error>
+#include <thread>
 
 #include <fmt/format.h>
 
@@ -44,12 +46,21 @@ std::string lower_own_autogroup(int niceness) {
   if (getsid(0) != getpid()) return "";
   const auto current = autogroup_niceness(0);
   if (!current || *current >= niceness) return "";  // no autogroups, or already nicer
-  const int fd = ::open("/proc/self/autogroup", O_WRONLY | O_CLOEXEC);
   const std::string text = std::to_string(niceness);
-  const bool ok = fd >= 0 && ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
-  const int err = errno;
-  if (fd >= 0) ::close(fd);
-  return ok ? "" : fmt::format("cannot set this session's autogroup niceness to {}: {}", niceness, std::strerror(err));
+  // The kernel takes one unprivileged autogroup change per 100 ms, machine-wide (EAGAIN
+  // otherwise), so a service starting beside another one waits its turn.
+  int err = 0;
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    const int fd = ::open("/proc/self/autogroup", O_WRONLY | O_CLOEXEC);
+    if (fd < 0) return fmt::format("cannot open /proc/self/autogroup: {}", std::strerror(errno));
+    const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+    err = errno;
+    ::close(fd);
+    if (ok) return "";
+    if (err != EAGAIN) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(110));
+  }
+  return fmt::format("cannot set this session's autogroup niceness to {}: {}", niceness, std::strerror(err));
 }
 
 }  // namespace

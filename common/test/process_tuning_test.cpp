@@ -83,7 +83,7 @@ TEST(ProcessTuningTest, AThreadAlreadyNicerKeepsItsOwnNiceness) {
 TEST(ProcessTuningTest, ASessionLeaderLowersItsAutogroupAndAnotherProcessLeavesItsSessionsAlone) {
   if (!autogroup_niceness(0)) GTEST_SKIP() << "this kernel groups no sessions (sched_autogroup_enabled)";
   const int before = *autogroup_niceness(0);
-  const int target = std::min(before + 4, 19);
+  const int target = std::clamp(before + 4, 1, 19);
   const int leader = in_child([target] {
     if (setsid() < 0) return 1;  // a session, and so an autogroup, of its own
     if (!lower_process_priority(target).empty()) return 2;

@@ -10,4 +10,4 @@ max_trajectory_points: 2000
 trajectory_spacing_m: 0.005
 max_client_backlog_kib: 4096  # a client that falls this far behind misses messages; the flight never waits
 throttle_at_source: true      # writers drop what the viewer would thin before sending it (docs/viewer.md)
-niceness: 10                  # all the viewer's threads; the lockstep's services run first on busy CPUs (docs/viewer.md)
+niceness: 10                  # all the viewer's threads and, as up.sh starts it, its session's autogroup: the services get the larger share of busy CPUs (docs/viewer.md)

@@ -21,8 +21,10 @@ cv::Mat annotate_frame(const cv::Mat& grey, const FrameMarks& marks) {
   // Scale 0.5 on a full-size frame; smaller, down to 0.3, until the label fits a shrunk one.
   double scale = 0.5;
   int baseline = 0;
-  while (scale > 0.3 && cv::getTextSize(marks.label, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width > out.cols - 16) {
-    scale -= 0.05;
+  for (int smaller = 1; smaller <= 4 && cv::getTextSize(marks.label, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width >
+                                              out.cols - 16;
+       ++smaller) {
+    scale = 0.5 - 0.05 * smaller;
   }
   cv::putText(out, marks.label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
   return out;

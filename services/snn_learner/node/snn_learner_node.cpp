@@ -193,6 +193,7 @@ class LearnerNode {
                                           return !shutdown_.requested();
                                         });
         }
+        nodes_.update();  // the settle may have taken seconds
         const auto lack = lacking(*w);
         w->up = !lack;  // a peer that went during the settle is waited for again
         w->down_since = Clock::now();

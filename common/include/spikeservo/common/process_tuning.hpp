@@ -25,8 +25,9 @@ std::string lower_process_priority(int niceness);
 // its threads cannot be read (it ended, or is another user's).
 std::vector<int> thread_niceness(int pid = 0);
 
-// The niceness of the autogroup of process `pid` (0: this one); nullopt without autogroups or
-// when it cannot be read.
+// The niceness of the autogroup of process `pid` (0: this one); nullopt when the kernel has no
+// autogroups, the process is in the kernel's default one, or it cannot be read. With
+// sched_autogroup_enabled=0 the value still reads, and weighs nothing.
 std::optional<int> autogroup_niceness(int pid = 0);
 
 }  // namespace spikeservo
