@@ -30,11 +30,12 @@ std::vector<int> thread_ids(int pid) {
   return tids;
 }
 
-// -1: the thread is gone.
-int niceness_of(int tid) {
+// nullopt: the thread is gone (getpriority's -1 is also a valid niceness, so errno tells).
+std::optional<int> niceness_of(int tid) {
   errno = 0;
   const int n = getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
-  return n == -1 && errno != 0 ? -100 : n;
+  if (n == -1 && errno != 0) return std::nullopt;
+  return n;
 }
 
 // With autogroups (sched(7)) the scheduler first shares the CPUs between sessions, by the
@@ -77,8 +78,8 @@ std::string lower_process_priority(int niceness) {
   for (bool changed = true; changed;) {
     changed = false;
     for (const int tid : thread_ids(0)) {
-      const int current = niceness_of(tid);
-      if (current == -100 || current >= niceness) continue;
+      const auto current = niceness_of(tid);
+      if (!current || *current >= niceness) continue;
       if (setpriority(PRIO_PROCESS, static_cast<id_t>(tid), niceness) != 0) {
         if (errno == ESRCH) continue;  // it ended meanwhile
         return fmt::format("cannot set thread {}'s niceness to {}: {}", tid, niceness, std::strerror(errno));
@@ -92,7 +93,7 @@ std::string lower_process_priority(int niceness) {
 std::vector<int> thread_niceness(int pid) {
   std::vector<int> out;
   for (const int tid : thread_ids(pid)) {
-    if (const int n = niceness_of(tid); n != -100) out.push_back(n);
+    if (const auto n = niceness_of(tid)) out.push_back(*n);
   }
   return out;
 }

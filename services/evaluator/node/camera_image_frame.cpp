@@ -15,12 +15,15 @@ cv::Mat camera_image_view(const msg::CameraImage& m) {
   return {m.height(), m.width(), CV_8UC1, const_cast<std::uint8_t*>(m.data().data()), m.row_stride()};
 }
 
-cv::Mat annotated_camera_image(const msg::CameraImage& m) {
-  // The view only borrows the sample's bytes; annotate_frame copies them into its result.
-  const cv::Mat grey = camera_image_view(m);
+std::array<float, 8> camera_image_corners(const msg::CameraImage& m) {
   std::array<float, 8> corners{};
   std::copy(m.corners_px().begin(), m.corners_px().end(), corners.begin());
-  return annotated_frame(grey, m.episode_id(), m.step(), m.visible(), corners);
+  return corners;
+}
+
+cv::Mat annotated_camera_image(const msg::CameraImage& m) {
+  // The view only borrows the sample's bytes; annotate_frame copies them into its result.
+  return annotated_frame(camera_image_view(m), m.episode_id(), m.step(), m.visible(), camera_image_corners(m));
 }
 
 }  // namespace spikeservo::evaluator

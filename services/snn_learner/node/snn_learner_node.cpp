@@ -48,7 +48,11 @@ struct WorkerLink {
         features(p, dds::topics::kFeatures, ns, dds::qos::kRecorder),
         commands(p, dds::topics::kCommand, ns, dds::qos::kRecorder),
         status(p, dds::topics::kEpisodeStatus, ns, dds::qos::kEvents),
-        requests(p, dds::topics::kEpisodeRequest, ns) {}
+        requests(p, dds::topics::kEpisodeRequest, ns),
+        physics_node(qualified_node_name(ns, "physics")),
+        camera_node(qualified_node_name(ns, "camera")),
+        expert_node(qualified_node_name(ns, "expert")),
+        snn_inference_node(qualified_node_name(ns, "snn_inference")) {}
 
   [[nodiscard]] std::string name() const { return ns.empty() ? std::string("the default namespace") : ns; }
 
@@ -57,6 +61,8 @@ struct WorkerLink {
   dds::Reader<wire::CommandPubSubType> commands;
   dds::Reader<wire::EpisodeStatusPubSubType> status;
   dds::Writer<wire::EpisodeRequestPubSubType> requests;
+  // Its peers' node names ("w1/expert"), whose NodeStatus names their participants.
+  std::string physics_node, camera_node, expert_node, snn_inference_node;
   EpisodeProgress progress;
   EpisodeRequest request;          // of the attempt in flight: written again until physics starts it
   std::optional<Attempt> attempt;  // in flight
@@ -114,6 +120,7 @@ class LearnerNode {
       }
       ws_.wait_until(until);
       const auto now = Clock::now();
+      nodes_.update();
       for (auto& w : workers_) poll(*w, now);
       // With no worker up, wait as long as at the start for one to come back (a restarted service).
       const bool none_up = std::none_of(workers_.begin(), workers_.end(), [](const auto& w) { return w->up; });
@@ -147,21 +154,20 @@ class LearnerNode {
   // its requests, its camera and expert supply the samples. A foreign endpoint on a topic (a test
   // client, an operator tool) is no named node's participant and stands in for none.
   [[nodiscard]] std::optional<std::string> lacking(const WorkerLink& w) const {
-    const auto node = [&](std::string_view kind) { return qualified_node_name(w.ns, kind); };
-    const auto missing = [&](std::string_view kind, std::string_view endpoint) {
+    const auto missing = [&](std::string_view kind, const std::string& node, std::string_view endpoint) {
       return fmt::format("no {} ({}{})", kind, endpoint,
-                         nodes_.find(node(kind)) == nullptr ? "; no NodeStatus from " + node(kind) : std::string());
+                         nodes_.find(node) == nullptr ? "; no NodeStatus from " + node : std::string());
     };
-    if (!nodes_.matched(w.requests, node("physics"))) return missing("physics", "EpisodeRequest reader");
-    if (!nodes_.matched(w.status, node("physics"))) return missing("physics", "EpisodeStatus writer");
-    if (!nodes_.matched(w.features, node("camera"))) return missing("camera", "Features writer");
+    if (!nodes_.matched(w.requests, w.physics_node)) return missing("physics", w.physics_node, "EpisodeRequest reader");
+    if (!nodes_.matched(w.status, w.physics_node)) return missing("physics", w.physics_node, "EpisodeStatus writer");
+    if (!nodes_.matched(w.features, w.camera_node)) return missing("camera", w.camera_node, "Features writer");
     // Every step needs the expert's command (the target): its own writer must be matched before
     // the first request, or that episode's first commands could go to no one.
-    if (!nodes_.matched(w.commands, node("expert"))) return missing("expert", "Command writer");
+    if (!nodes_.matched(w.commands, w.expert_node)) return missing("expert", w.expert_node, "Command writer");
     // With DAgger the SNN flies from the first planned episode on: this worker's snn_inference
     // must have the announced weights before that episode's request.
-    if (learner_.config().dagger.beta > 0.0 && !nodes_.matched(weights_writer_, node("snn_inference"))) {
-      return missing("snn_inference", "SnnWeights reader; needed for DAgger");
+    if (learner_.config().dagger.beta > 0.0 && !nodes_.matched(weights_writer_, w.snn_inference_node)) {
+      return missing("snn_inference", w.snn_inference_node, "SnnWeights reader; needed for DAgger");
     }
     return std::nullopt;
   }
@@ -245,7 +251,6 @@ class LearnerNode {
   }
 
   void poll(WorkerLink& w, Clock::time_point now) {
-    nodes_.update();
     drain(w, now);
     if (!w.up) {
       // Back once every peer it needs has been matched for kMatchSettle, and not before a lease

@@ -213,11 +213,10 @@ class ViewerNode {
     while (sp.image.reader && sp.image.reader->take(image_msg_)) {
       if (!hub_.image_due(ns, now)) continue;
       try {
-        std::array<float, 8> corners{};
-        std::copy(image_msg_.corners_px().begin(), image_msg_.corners_px().end(), corners.begin());
         hub_.on_camera_jpeg(ns,
                             jpeg_.encode(evaluator::camera_image_view(image_msg_), image_msg_.episode_id(),
-                                         image_msg_.step(), image_msg_.visible(), corners),
+                                         image_msg_.step(), image_msg_.visible(),
+                                         evaluator::camera_image_corners(image_msg_)),
                             now);
       } catch (const std::exception& ex) {
         spdlog::warn("viewer: skipping a camera image: {}", ex.what());
