@@ -1,4 +1,4 @@
-// Multi-process tests of the SNN services (issue 5): training over DDS with the camera in the
+// Multi-process tests of the SNN services: training over DDS with the camera in the
 // loop, the runtime swap, resume after SIGKILL, corrupt weights, and a dead snn_inference.
 // Real binaries started by deploy/up.sh, each test on a DDS domain of its own.
 
@@ -614,11 +614,15 @@ TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenc
   EXPECT_EQ(w.model.v_max_mps, Eigen::Vector3d(0.35, 0.35, 0.25));
   for (const auto& l : testing::read_jsonl(dir / "train" / "train_log.jsonl")) {
     EXPECT_EQ(l["snn_steps"].get<int>(), 0) << "behavioural cloning only: the expert flies every step";
+    if (l.value("trained", false)) {
+      EXPECT_EQ(l.value("lr", -1.0), 1e-4) << "the paper's constant rate";
+    }
   }
   // The training section the learner ran with, as its checkpoint records it: the paper's loss.
   const auto state = testing::read_bytes(dir / "train" / "checkpoints" / "training_state.safetensors");
   const std::string header(state.begin(), state.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(state.size(), 65536)));
-  for (const char* key : {"rate_penalty: episode", "rate_high: 0.18", "jerk_weight: 0.02", "rate_weight: 0.01", "lr: 0.0001"}) {
+  for (const char* key : {"rate_penalty: episode", "rate_high: 0.18", "jerk_weight: 0.02", "rate_weight: 0.01", "lr: 0.0001",
+                          "lr_decay_episodes: 0"}) {
     EXPECT_THAT(header, HasSubstr(key));
   }
   EXPECT_EQ(w.model.output_stages, 1);

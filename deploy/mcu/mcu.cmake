@@ -45,31 +45,53 @@ elseif(NOT SPIKESERVO_QEMU_ARM)
   set(mcu_skip "qemu-system-arm not found: bash deploy/setup.sh installs qemu-system-arm")
 endif()
 
-set(SNN_MCU_ELF "")
-if(mcu_skip STREQUAL "")
+# spikeservo_mcu_harness(<target> <module dir> <out dir>): <out dir>/onboard_harness.elf built from
+# the module in <module dir>, with <out dir>/size.txt and the module's stack use (*.su).
+function(spikeservo_mcu_harness target module_dir out_dir)
   # Cortex-M4F with its single-precision FPU; -ffp-contract=off as on the host, or GCC fuses
   # multiply-adds into vfma and the results differ from the reference.
   set(cpu -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
   set(cflags ${cpu} -O2 -g -ffp-contract=off -std=c99 -Wall -Wextra -Wdouble-promotion -Wconversion -Werror
              -ffunction-sections -fdata-sections)
-  set(SNN_MCU_ELF ${SNN_MCU_BUILD_DIR}/onboard_harness.elf)
-  set(module_object ${SNN_MCU_BUILD_DIR}/spikeservo_policy.o)
-  add_custom_command(OUTPUT ${SNN_MCU_ELF} ${module_object} ${SNN_MCU_BUILD_DIR}/size.txt
+  set(elf ${out_dir}/onboard_harness.elf)
+  set(module_object ${out_dir}/spikeservo_policy.o)
+  file(MAKE_DIRECTORY ${out_dir})
+  add_custom_command(OUTPUT ${elf} ${module_object} ${out_dir}/size.txt
     # The module alone, as firmware would compile it: its flash (text + rodata) and stack use.
-    COMMAND ${SPIKESERVO_ARM_GCC} ${cflags} -fstack-usage -c ${SNN_MCU_MODULE_DIR}/spikeservo_policy.c
+    COMMAND ${SPIKESERVO_ARM_GCC} ${cflags} -fstack-usage -c ${module_dir}/spikeservo_policy.c
             -o ${module_object}
-    COMMAND ${SPIKESERVO_ARM_GCC} ${cflags} -DSPIKESERVO_MCU -I${SNN_MCU_MODULE_DIR} -I${SNN_MCU_BUILD_DIR}
+    COMMAND ${SPIKESERVO_ARM_GCC} ${cflags} -DSPIKESERVO_MCU -I${module_dir} -I${SNN_MCU_BUILD_DIR}
             ${SNN_MCU_SOURCE_DIR}/startup_stm32f405.c ${SNN_MCU_SOURCE_DIR}/harness.c
             -nostartfiles --specs=rdimon.specs -T ${SNN_MCU_SOURCE_DIR}/stm32f405.ld -Wl,--gc-sections
-            -Wl,-Map=${SNN_MCU_BUILD_DIR}/onboard_harness.map -lm -o ${SNN_MCU_ELF}
-    COMMAND sh -c "{ echo '# the module alone (arm-none-eabi-size -A)'; ${SPIKESERVO_ARM_SIZE} -A ${module_object}; echo '# the harness ELF'; ${SPIKESERVO_ARM_SIZE} ${SNN_MCU_ELF}; } > ${SNN_MCU_BUILD_DIR}/size.txt"
-    DEPENDS ${SNN_MCU_MODULE_DIR}/spikeservo_policy.c ${SNN_MCU_MODULE_DIR}/spikeservo_policy.h
+            -Wl,-Map=${out_dir}/onboard_harness.map -lm -o ${elf}
+    COMMAND sh -c "{ echo '# the module alone (arm-none-eabi-size -A)'; ${SPIKESERVO_ARM_SIZE} -A ${module_object}; echo '# the harness ELF'; ${SPIKESERVO_ARM_SIZE} ${elf}; } > ${out_dir}/size.txt"
+    DEPENDS ${module_dir}/spikeservo_policy.c ${module_dir}/spikeservo_policy.h
             ${SNN_MCU_BUILD_DIR}/onboard_obs.inc ${SNN_MCU_SOURCE_DIR}/harness.c
             ${SNN_MCU_SOURCE_DIR}/startup_stm32f405.c ${SNN_MCU_SOURCE_DIR}/stm32f405.ld
-    WORKING_DIRECTORY ${SNN_MCU_BUILD_DIR}
-    COMMENT "arm-none-eabi-gcc: the exported policy's STM32F405 harness"
+    WORKING_DIRECTORY ${out_dir}
+    COMMENT "arm-none-eabi-gcc: the exported policy's STM32F405 harness (${target})"
     VERBATIM)
-  add_custom_target(onboard_harness_mcu ALL DEPENDS ${SNN_MCU_ELF})
+  add_custom_target(${target} ALL DEPENDS ${elf})
+endfunction()
+
+# Another weights file's cost on the MCU (docs/onboard.md, "What it costs on the MCU"): the same
+# harness and recorded observations, the module exported from SPIKESERVO_MCU_WEIGHTS.
+set(SPIKESERVO_MCU_WEIGHTS "" CACHE FILEPATH "weights for the extra harness onboard_harness_mcu_weights (empty: none)")
+
+set(SNN_MCU_ELF "")
+if(mcu_skip STREQUAL "")
+  set(SNN_MCU_ELF ${SNN_MCU_BUILD_DIR}/onboard_harness.elf)
+  spikeservo_mcu_harness(onboard_harness_mcu ${SNN_MCU_MODULE_DIR} ${SNN_MCU_BUILD_DIR})
+  if(SPIKESERVO_MCU_WEIGHTS)
+    set(dir ${SNN_MCU_BUILD_DIR}/weights)
+    add_custom_command(OUTPUT ${dir}/module/spikeservo_policy.h ${dir}/module/spikeservo_policy.c
+      COMMAND spikeservo-snn export-c --weights ${SPIKESERVO_MCU_WEIGHTS} --out ${dir}/module --prefix spikeservo_policy
+      DEPENDS spikeservo-snn ${SPIKESERVO_MCU_WEIGHTS}
+      VERBATIM)
+    spikeservo_mcu_harness(onboard_harness_mcu_weights ${dir}/module ${dir})
+  endif()
+elseif(SPIKESERVO_MCU_WEIGHTS)
+  message(WARNING "SPIKESERVO_MCU_WEIGHTS is set but the MCU harness cannot be built: ${mcu_skip}")
 endif()
 
 spikeservo_unit_test(snn_mcu_test SOURCES ${SNN_MCU_SOURCE_DIR}/test/mcu_emulation_test.cpp DEPS spikeservo_common TIMEOUT 180)

@@ -52,6 +52,7 @@ __all__ = [
     "episode_loss",
     "warmup_steps",
     "make_optimiser",
+    "schedule_learning_rate",
     "clamp_observation",
     "save_safetensors",
     "load_safetensors",
@@ -218,6 +219,18 @@ class AdamConfig:
     beta2: float = 0.999
     eps: float = 1e-8
     weight_decay: float = 1e-6
+    # lr until lr_decay_start_episode updates, then a half cosine to lr_final over
+    # lr_decay_episodes updates (0 = constant), as AdamConfig::learning_rate in snn_config.hpp
+    lr_decay_start_episode: int = 0
+    lr_decay_episodes: int = 0
+    lr_final: float = 1e-5
+
+    def learning_rate(self, episodes_done: int) -> float:
+        """The rate of the update after `episodes_done` updates."""
+        if self.lr_decay_episodes == 0 or episodes_done <= self.lr_decay_start_episode:
+            return self.lr
+        t = min(1.0, (episodes_done - self.lr_decay_start_episode) / self.lr_decay_episodes)
+        return self.lr_final + (self.lr - self.lr_final) * 0.5 * (1.0 + math.cos(math.pi * t))
 
 
 @dataclasses.dataclass
@@ -697,9 +710,24 @@ def episode_loss(cmd: torch.Tensor, rbar: torch.Tensor, targets: torch.Tensor, l
 
 
 def make_optimiser(policy: SnnPolicy, cfg: AdamConfig) -> torch.optim.Adam:
-    """torch.optim.Adam as the learner's (L2 weight decay, not AdamW; docs/snn.md "Adam")."""
+    """torch.optim.Adam as the learner's (L2 weight decay, not AdamW; docs/snn.md "Adam"). Call
+    schedule_learning_rate before each step when cfg decays the rate."""
     return torch.optim.Adam(policy.parameters(), lr=cfg.lr, betas=(cfg.beta1, cfg.beta2), eps=cfg.eps,
                             weight_decay=cfg.weight_decay)
+
+
+def schedule_learning_rate(optimiser: torch.optim.Optimizer, cfg: AdamConfig) -> float:
+    """Sets every group's lr to cfg's rate for the next update (counted from the optimiser's
+    state, so a loaded optimiser state resumes the schedule) and returns it."""
+    done = 0
+    for state in optimiser.state.values():
+        if "step" in state:
+            done = int(state["step"])
+            break
+    lr = cfg.learning_rate(done)
+    for group in optimiser.param_groups:
+        group["lr"] = lr
+    return lr
 
 
 # --------------------------------------------------------------------------------------------

@@ -240,6 +240,23 @@ def test_train_episode_learns_a_synthetic_task_deterministically():
     assert all(torch.equal(sd1[k], sd2[k]) for k in sd1)
 
 
+def test_the_learning_rate_schedule_sets_each_update_s_rate_as_the_learner_does():
+    cfg = st.AdamConfig(lr=1e-3, lr_decay_start_episode=2, lr_decay_episodes=4, lr_final=1e-4)
+    assert st.AdamConfig(lr=1e-3).learning_rate(10**6) == 1e-3
+    assert cfg.learning_rate(2) == 1e-3 and cfg.learning_rate(6) == pytest.approx(1e-4, abs=1e-18)
+    assert cfg.learning_rate(4) == pytest.approx(0.55e-3, abs=1e-18) and cfg.learning_rate(99) == cfg.learning_rate(6)
+    p = st.SnnPolicy()
+    opt = st.make_optimiser(p, cfg)
+    training = st.SnnTrainingConfig(optimiser=cfg)
+    rng = np.random.default_rng(3)
+    seen = []
+    for _ in range(7):
+        obs, y = synthetic_episode(rng, 20)
+        train_bc.train_episode(p, opt, obs, y, training)
+        seen.append(opt.param_groups[0]["lr"])
+    assert seen == [cfg.learning_rate(k) for k in range(7)]
+
+
 def test_train_episode_rejects_mismatched_arrays():
     p = st.SnnPolicy()
     opt = st.make_optimiser(p, st.AdamConfig())

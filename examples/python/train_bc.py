@@ -236,6 +236,7 @@ def train_episode(policy: st.SnnPolicy, optimiser: torch.optim.Optimizer, obs: n
     out = policy(o, truncation_steps=training.truncation_steps)
     loss = st.episode_loss(out["cmd"], out["rbar"], y, training.loss)
     loss["total"].backward()
+    st.schedule_learning_rate(optimiser, training.optimiser)
     optimiser.step()
     return {k: float(v) for k, v in loss.items()}
 

@@ -42,11 +42,13 @@ void Adam<S>::step(SnnParams<S>& params, const SnnParams<S>& grad) {
   if (!params.same_shapes(grad) || !params.same_shapes(state_.exp_avg)) {
     throw std::invalid_argument("Adam::step: parameter, gradient and moment shapes differ");
   }
+  AdamConfig at_step = config_;
+  at_step.lr = config_.learning_rate(state_.step);
   ++state_.step;
   SnnParams<S>::for_each(
       [&](std::string_view, auto& p, const auto& g, auto& m, auto& v) {
         const auto n = static_cast<std::size_t>(p.size());
-        adam_update<S>({p.data(), n}, {g.data(), n}, {m.data(), n}, {v.data(), n}, state_.step, config_);
+        adam_update<S>({p.data(), n}, {g.data(), n}, {m.data(), n}, {v.data(), n}, state_.step, at_step);
       },
       params, grad, state_.exp_avg, state_.exp_avg_sq);
 }

@@ -2,6 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
 namespace spikeservo::snn {
 
 void SnnModelConfig::validate(const config::Checker& at) const {
@@ -49,6 +53,16 @@ void AdamConfig::validate(const config::Checker& at) const {
   at.in_range("beta2", beta2, 0.0, 0.999999999);
   at.positive("eps", eps);
   at.non_negative("weight_decay", weight_decay);
+  at.in_range("lr_decay_start_episode", lr_decay_start_episode, 0, 100'000'000);
+  at.in_range("lr_decay_episodes", lr_decay_episodes, 0, 100'000'000);
+  at.positive("lr_final", lr_final);
+}
+
+double AdamConfig::learning_rate(std::uint64_t episodes_done) const {
+  const auto start = static_cast<std::uint64_t>(lr_decay_start_episode);
+  if (lr_decay_episodes == 0 || episodes_done <= start) return lr;
+  const double t = std::min(1.0, static_cast<double>(episodes_done - start) / lr_decay_episodes);
+  return lr_final + (lr - lr_final) * 0.5 * (1.0 + std::cos(std::numbers::pi * t));
 }
 
 void SnnTrainingConfig::validate(const config::Checker& at) const {

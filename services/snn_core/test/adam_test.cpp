@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
+#include <numbers>
 
 namespace spikeservo::snn {
 namespace {
@@ -84,6 +86,77 @@ TEST(SnnAdam, RejectsAStateOfTheWrongShapeAndKeepsItsOwn) {
   AdamState<double> negative{SnnParams<double>::zeros(m), SnnParams<double>::zeros(m), 3};
   negative.exp_avg_sq.fc1_bias[0] = -1.0;
   EXPECT_THROW(adam.set_state(negative), std::invalid_argument);
+}
+
+TEST(SnnAdam, TheRateIsConstantWithoutADecayAndFollowsAHalfCosineToLrFinalWithOne) {
+  AdamConfig c;
+  c.lr = 1e-3;
+  for (std::uint64_t n : {0ULL, 1ULL, 500ULL, 1'000'000ULL}) EXPECT_EQ(c.learning_rate(n), 1e-3) << n;
+  c.lr_decay_start_episode = 400;
+  c.lr_decay_episodes = 600;
+  c.lr_final = 1e-4;
+  EXPECT_EQ(c.learning_rate(0), 1e-3);
+  EXPECT_EQ(c.learning_rate(400), 1e-3);
+  EXPECT_LT(c.learning_rate(401), 1e-3);
+  EXPECT_NEAR(c.learning_rate(550), 1e-4 + 0.9e-3 * 0.5 * (1.0 + std::cos(std::numbers::pi / 4.0)), 1e-18);
+  EXPECT_NEAR(c.learning_rate(700), 0.55e-3, 1e-18);  // halfway: the mean of lr and lr_final
+  EXPECT_NEAR(c.learning_rate(1000), 1e-4, 1e-18);
+  EXPECT_EQ(c.learning_rate(5000), c.learning_rate(1000));
+  for (std::uint64_t n = 400; n < 1000; ++n) ASSERT_LT(c.learning_rate(n + 1), c.learning_rate(n)) << n;
+}
+
+TEST(SnnAdam, EachUpdateTakesTheRateOfItsEpisodeAndARestoredStateResumesTheSchedule) {
+  const SnnModelConfig m = testing::small_model(3, 4);
+  AdamConfig c = hand_config();
+  c.lr_decay_start_episode = 1;
+  c.lr_decay_episodes = 3;
+  c.lr_final = 0.01;
+  auto grad = SnnParams<double>::zeros(m);
+  SnnParams<double>::for_each([](std::string_view, auto& t) { t.setConstant(0.5); }, grad);
+  const auto start = SnnParams<double>::pytorch_default(m, 1);
+
+  auto through = start;
+  Adam<double> adam(c, m);
+  for (int k = 0; k < 5; ++k) adam.step(through, grad);
+
+  auto resumed = start;
+  Adam<double> first(c, m);
+  for (int k = 0; k < 2; ++k) first.step(resumed, grad);
+  Adam<double> second(c, m);
+  second.set_state(first.state());
+  for (int k = 0; k < 3; ++k) second.step(resumed, grad);
+
+  SnnParams<double>::for_each(
+      [&](std::string_view name, const auto& a, const auto& b, const auto& s0) {
+        for (Eigen::Index k = 0; k < a.size(); ++k) {
+          ASSERT_EQ(a.data()[k], b.data()[k]) << name << "[" << k << "]";
+          std::array<double, 1> p{s0.data()[k]}, mm{}, vv{};
+          const std::array<double, 1> g{0.5};
+          for (std::uint64_t t = 1; t <= 5; ++t) {
+            AdamConfig at = hand_config();
+            at.lr = c.learning_rate(t - 1);
+            adam_update<double>(p, g, mm, vv, t, at);
+          }
+          ASSERT_EQ(a.data()[k], p[0]) << name << "[" << k << "]";
+        }
+      },
+      through, resumed, start);
+  // The scheduled run ends elsewhere than one at the constant rate.
+  auto constant = start;
+  Adam<double> flat(hand_config(), m);
+  for (int k = 0; k < 5; ++k) flat.step(constant, grad);
+  EXPECT_NE(constant.fc1_bias[0], through.fc1_bias[0]);
+}
+
+TEST(SnnAdam, ADecayWithANonPositiveFinalRateOrANegativeLengthIsRefused) {
+  AdamConfig c;
+  c.lr_final = 0.0;
+  EXPECT_THROW(c.validate(config::Checker("optimiser")), config::ConfigError);
+  c.lr_final = 1e-5;
+  c.lr_decay_episodes = -1;
+  EXPECT_THROW(c.validate(config::Checker("optimiser")), config::ConfigError);
+  c.lr_decay_episodes = 10;
+  EXPECT_NO_THROW(c.validate(config::Checker("optimiser")));
 }
 
 }  // namespace

@@ -66,6 +66,7 @@ nlohmann::json EpisodeRecord::to_json() const {
     j["loss"] = {{"total", loss.total}, {"bc", loss.bc}, {"jerk", loss.jerk}, {"rate", loss.rate}};
     j["mean_rate"] = loss.rbar;
     j["warmup_steps"] = loss.warmup_steps;
+    j["lr"] = learning_rate;
   }
   if (outcome != "lost") {  // without physics's status there is no final position
     j["final_error_m"] = final_error_m;
@@ -329,6 +330,7 @@ Verdict SnnLearner::judge(const Attempt& a) {
   if (n < 2) return drop(fmt::format("only {} step(s) flew: nothing to learn from", n), false);
 
   const auto t0 = std::chrono::steady_clock::now();
+  record_.learning_rate = config_.snn.training.optimiser.learning_rate(trainer_.optimiser_state().step);
   record_.loss = trainer_.train_episode(recorder.observations(n), recorder.targets(n));
   record_.train_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   record_.trained = true;

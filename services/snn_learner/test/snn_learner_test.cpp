@@ -8,6 +8,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -259,6 +261,25 @@ TEST_F(SnnLearnerTest, TrainsEveryCompleteEpisodeAndLogsItsMetrics) {
   const SnnWeightsUpdate packet = l.announce();  // re-announces the last published version
   EXPECT_EQ(packet.version, 6U);
   EXPECT_TRUE(snn::unpack_weights_packet(packet, &l.config().snn.model).params == l.trainer().params());
+}
+
+TEST_F(SnnLearnerTest, EachEpisodesLogCarriesTheLearningRateOfItsUpdateUnderADecay) {
+  LearnerConfig cfg = small_config(dir_);
+  auto& opt = cfg.snn.training.optimiser;
+  opt.lr = 1e-3;
+  opt.lr_decay_start_episode = 2;
+  opt.lr_decay_episodes = 2;
+  opt.lr_final = 1e-4;
+  SnnLearner l(cfg, TaskConfig{});
+  l.start_fresh();
+  EpisodeRecorder r;
+  run(l, r);
+  const auto log = lines(l.log_path());
+  ASSERT_EQ(log.size(), 6U);
+  const std::array<double, 6> expected{1e-3, 1e-3, 1e-3, 0.55e-3, 1e-4, 1e-4};
+  for (std::size_t k = 0; k < log.size(); ++k) {
+    EXPECT_NEAR(nlohmann::json::parse(log[k])["lr"].get<double>(), expected[k], 1e-15) << "episode " << k;
+  }
 }
 
 TEST_F(SnnLearnerTest, AnEpisodeWithAMissingSampleIsRetriedThenSkippedNeverTrained) {

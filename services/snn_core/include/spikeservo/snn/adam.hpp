@@ -30,7 +30,8 @@ class Adam {
  public:
   Adam(const AdamConfig& config, const SnnModelConfig& model);
 
-  // One update of every tensor of `params` with gradient `grad`.
+  // One update of every tensor of `params` with gradient `grad`, at the rate
+  // config.learning_rate(state().step) (the schedule resumes with a restored state).
   void step(SnnParams<S>& params, const SnnParams<S>& grad);
 
   [[nodiscard]] const AdamState<S>& state() const { return state_; }

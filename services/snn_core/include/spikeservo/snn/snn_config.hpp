@@ -103,6 +103,16 @@ struct AdamConfig {
   double beta2 = 0.999;          // torch default
   double eps = 1e-8;             // torch default
   double weight_decay = 1e-6;    // paper 2.3
+  // Learning-rate decay over the trained episodes (one Adam update each): lr until
+  // lr_decay_start_episode, then a half cosine down to lr_final over lr_decay_episodes (the shape
+  // of torch's CosineAnnealingLR with T_max = lr_decay_episodes, eta_min = lr_final), then lr_final.
+  // lr_decay_episodes 0 = a constant lr, as the paper trains.
+  int lr_decay_start_episode = 0;
+  int lr_decay_episodes = 0;
+  double lr_final = 1e-5;
+
+  // The rate of the update after `episodes_done` updates.
+  [[nodiscard]] double learning_rate(std::uint64_t episodes_done) const;
 
   template <class V>
   void visit(V& v) {
@@ -111,6 +121,9 @@ struct AdamConfig {
     v("beta2", beta2);
     v("eps", eps);
     v("weight_decay", weight_decay);
+    v("lr_decay_start_episode", lr_decay_start_episode);
+    v("lr_decay_episodes", lr_decay_episodes);
+    v("lr_final", lr_final);
   }
   void validate(const config::Checker& at) const;
 };

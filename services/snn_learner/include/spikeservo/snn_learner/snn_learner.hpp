@@ -47,6 +47,7 @@ struct EpisodeRecord {
   bool trained = false;
   std::string dropped;  // why it was not trained (empty when trained)
   snn::SnnLoss<float> loss;
+  double learning_rate = 0.0;  // Adam's rate for this episode's update (optimiser.lr_decay_*)
   double final_error_m = 0.0;
   Eigen::Vector3d final_error_W = Eigen::Vector3d::Zero();  // p_final - p*
   double marker_lost_fraction = 0.0;
