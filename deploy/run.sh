@@ -6,7 +6,7 @@
 #   deploy/run.sh [--quick | --smoke] [--paper] [--episodes N] [--poses N] [--steps N] [--seed S] [--seeds K]
 #                 [--workers N] [--run-dir D]
 #
-#   default   the paper's 1,000-episode curriculum with the project's recipe (DAgger beta 0.5 from
+#   default   the paper's 1,000-episode curriculum with the project's recipe (DAgger beta 0.8 from
 #             episode 300; the output stages, readout bound and command limit, learning rate and
 #             loss weights of deploy/config): 50 poses x 600 steps (~15 min)
 #   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
@@ -26,7 +26,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 episodes=1000 dagger_from=300 poses=50 steps=600 seed=1 seeds=1 mode=full paper_model=()
 learner_extra=()
-dagger=0.5
+dagger=0.8
 workers=1
 dir=
 while [ $# -gt 0 ]; do

@@ -8,7 +8,12 @@
 #                          ELF and of the module alone) and mcu/*.su (stack use per function)
 #   snn_mcu_test           runs the ELF under qemu-system-arm -M netduinoplus2 and compares its
 #                          output with the host build's; skipped (one line why) without the tools.
+#   onboard_harness_mcu_weights  with -DSPIKESERVO_MCU_WEIGHTS=<weights file>: the same harness for
+#                          that file's module, in mcu/weights/; built on request only (--target).
 if(NOT SPIKESERVO_BUILD_TESTS)
+  if(SPIKESERVO_MCU_WEIGHTS)
+    message(WARNING "SPIKESERVO_MCU_WEIGHTS is ignored: the MCU harness is built with SPIKESERVO_BUILD_TESTS=ON")
+  endif()
   return()
 endif()
 
@@ -45,9 +50,10 @@ elseif(NOT SPIKESERVO_QEMU_ARM)
   set(mcu_skip "qemu-system-arm not found: bash deploy/setup.sh installs qemu-system-arm")
 endif()
 
-# spikeservo_mcu_harness(<target> <module dir> <out dir>): <out dir>/onboard_harness.elf built from
-# the module in <module dir>, with <out dir>/size.txt and the module's stack use (*.su).
+# spikeservo_mcu_harness(<target> <module dir> <out dir> [ALL]): <out dir>/onboard_harness.elf built
+# from the module in <module dir>, with <out dir>/size.txt and the module's stack use (*.su).
 function(spikeservo_mcu_harness target module_dir out_dir)
+  cmake_parse_arguments(arg "ALL" "" "" ${ARGN})
   # Cortex-M4F with its single-precision FPU; -ffp-contract=off as on the host, or GCC fuses
   # multiply-adds into vfma and the results differ from the reference.
   set(cpu -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
@@ -71,7 +77,11 @@ function(spikeservo_mcu_harness target module_dir out_dir)
     WORKING_DIRECTORY ${out_dir}
     COMMENT "arm-none-eabi-gcc: the exported policy's STM32F405 harness (${target})"
     VERBATIM)
-  add_custom_target(${target} ALL DEPENDS ${elf})
+  if(arg_ALL)
+    add_custom_target(${target} ALL DEPENDS ${elf})
+  else()
+    add_custom_target(${target} DEPENDS ${elf})
+  endif()
 endfunction()
 
 # Another weights file's cost on the MCU (docs/onboard.md, "What it costs on the MCU"): the same
@@ -81,14 +91,18 @@ set(SPIKESERVO_MCU_WEIGHTS "" CACHE FILEPATH "weights for the extra harness onbo
 set(SNN_MCU_ELF "")
 if(mcu_skip STREQUAL "")
   set(SNN_MCU_ELF ${SNN_MCU_BUILD_DIR}/onboard_harness.elf)
-  spikeservo_mcu_harness(onboard_harness_mcu ${SNN_MCU_MODULE_DIR} ${SNN_MCU_BUILD_DIR})
+  spikeservo_mcu_harness(onboard_harness_mcu ${SNN_MCU_MODULE_DIR} ${SNN_MCU_BUILD_DIR} ALL)
   if(SPIKESERVO_MCU_WEIGHTS)
-    set(dir ${SNN_MCU_BUILD_DIR}/weights)
-    add_custom_command(OUTPUT ${dir}/module/spikeservo_policy.h ${dir}/module/spikeservo_policy.c
-      COMMAND spikeservo-snn export-c --weights ${SPIKESERVO_MCU_WEIGHTS} --out ${dir}/module --prefix spikeservo_policy
+    if(NOT EXISTS ${SPIKESERVO_MCU_WEIGHTS})
+      message(FATAL_ERROR "SPIKESERVO_MCU_WEIGHTS: no file ${SPIKESERVO_MCU_WEIGHTS} (-DSPIKESERVO_MCU_WEIGHTS= clears it)")
+    endif()
+    set(SNN_MCU_WEIGHTS_DIR ${SNN_MCU_BUILD_DIR}/weights)
+    add_custom_command(OUTPUT ${SNN_MCU_WEIGHTS_DIR}/module/spikeservo_policy.h ${SNN_MCU_WEIGHTS_DIR}/module/spikeservo_policy.c
+      COMMAND spikeservo-snn export-c --weights ${SPIKESERVO_MCU_WEIGHTS} --out ${SNN_MCU_WEIGHTS_DIR}/module
+              --prefix spikeservo_policy
       DEPENDS spikeservo-snn ${SPIKESERVO_MCU_WEIGHTS}
       VERBATIM)
-    spikeservo_mcu_harness(onboard_harness_mcu_weights ${dir}/module ${dir})
+    spikeservo_mcu_harness(onboard_harness_mcu_weights ${SNN_MCU_WEIGHTS_DIR}/module ${SNN_MCU_WEIGHTS_DIR})
   endif()
 elseif(SPIKESERVO_MCU_WEIGHTS)
   message(WARNING "SPIKESERVO_MCU_WEIGHTS is set but the MCU harness cannot be built: ${mcu_skip}")

@@ -225,6 +225,16 @@ class AdamConfig:
     lr_decay_episodes: int = 0
     lr_final: float = 1e-5
 
+    def validate(self) -> None:
+        if not self.lr > 0.0:
+            raise ValueError("training.optimiser.lr: must be > 0")
+        if self.lr_decay_start_episode < 0 or self.lr_decay_episodes < 0:
+            raise ValueError("training.optimiser.lr_decay_start_episode/lr_decay_episodes: must be >= 0")
+        if not self.lr_final > 0.0:
+            raise ValueError("training.optimiser.lr_final: must be > 0")
+        if self.lr_decay_episodes > 0 and self.lr_final > self.lr:
+            raise ValueError("training.optimiser.lr_final: must be <= lr when the rate decays")
+
     def learning_rate(self, episodes_done: int) -> float:
         """The rate of the update after `episodes_done` updates."""
         if self.lr_decay_episodes == 0 or episodes_done <= self.lr_decay_start_episode:
@@ -257,6 +267,7 @@ class SnnTrainingConfig:
             else:
                 raise ValueError(f"{where}.{key}: unknown key")
         cfg.loss.validate()
+        cfg.optimiser.validate()
         return cfg
 
 

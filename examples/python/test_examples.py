@@ -240,7 +240,7 @@ def test_train_episode_learns_a_synthetic_task_deterministically():
     assert all(torch.equal(sd1[k], sd2[k]) for k in sd1)
 
 
-def test_the_learning_rate_schedule_sets_each_update_s_rate_as_the_learner_does():
+def test_schedule_learning_rate_gives_each_update_the_learners_rate_and_resumes_from_a_saved_state():
     cfg = st.AdamConfig(lr=1e-3, lr_decay_start_episode=2, lr_decay_episodes=4, lr_final=1e-4)
     assert st.AdamConfig(lr=1e-3).learning_rate(10**6) == 1e-3
     assert cfg.learning_rate(2) == 1e-3 and cfg.learning_rate(6) == pytest.approx(1e-4, abs=1e-18)
@@ -255,6 +255,12 @@ def test_the_learning_rate_schedule_sets_each_update_s_rate_as_the_learner_does(
         train_bc.train_episode(p, opt, obs, y, training)
         seen.append(opt.param_groups[0]["lr"])
     assert seen == [cfg.learning_rate(k) for k in range(7)]
+    # A fresh optimiser given the saved state continues the schedule.
+    again = st.make_optimiser(p, cfg)
+    again.load_state_dict(opt.state_dict())
+    assert st.schedule_learning_rate(again, cfg) == cfg.learning_rate(7)
+    with pytest.raises(ValueError, match="lr_final"):
+        st.SnnTrainingConfig.from_mapping({"optimiser": {"lr": 1e-4, "lr_decay_episodes": 10, "lr_final": 1e-3}})
 
 
 def test_train_episode_rejects_mismatched_arrays():

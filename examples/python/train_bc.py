@@ -456,10 +456,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     trained = 0
     t_start = time.monotonic()
     ramp = curriculum.ramp_episodes or args.episodes
+    opt_cfg = training.optimiser
+    lr_decay = (f" (to {opt_cfg.lr_final:g} on a half cosine over updates {opt_cfg.lr_decay_start_episode}-"
+                f"{opt_cfg.lr_decay_start_episode + opt_cfg.lr_decay_episodes})" if opt_cfg.lr_decay_episodes else "")
     print(f"train_bc: {args.episodes} episodes in {batches} batches of {args.envs}, curriculum "
           f"{curriculum.start_steps} -> {curriculum.end_steps} steps over {ramp} episodes "
           f"({sum(p.steps for p in plans)} control steps), DAgger beta {dagger.beta:g} per {dagger.mode} from episode "
-          f"{dagger.start_episode}, seed {args.seed}, lr {training.optimiser.lr:g}, epochs {args.epochs}, "
+          f"{dagger.start_episode}, seed {args.seed}, lr {training.optimiser.lr:g}{lr_decay}, epochs {args.epochs}, "
           f"loss bc {training.loss.bc_weight:g} jerk {training.loss.jerk_weight:g} rate {training.loss.rate_weight:g} "
           f"in [{training.loss.rate_low:g}, {training.loss.rate_high:g}] ({training.loss.rate_penalty})", flush=True)
     for b in range(batches):

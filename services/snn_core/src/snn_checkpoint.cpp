@@ -258,11 +258,23 @@ SnnTrainingCheckpoint make_training_checkpoint(const SnnTrainer<float>& trainer)
   c.params = trainer.params();
   c.optimiser = trainer.optimiser_state();
   c.episodes = trainer.episodes();
-  YAML::Node training = config::YamlWriter::to_node(trainer.config().training);
-  YAML::Emitter e;
-  e << YAML::Flow << training;
-  c.training_config = e.c_str();
+  c.training_config = training_config_text(trainer.config().training);
   return c;
+}
+
+std::string training_config_text(const SnnTrainingConfig& training) {
+  YAML::Emitter e;
+  e << YAML::Flow << config::YamlWriter::to_node(training);
+  return e.c_str();
+}
+
+std::string current_training_config_text(const std::string& recorded) {
+  if (recorded.empty()) return recorded;
+  try {
+    return training_config_text(config::from_yaml<SnnTrainingConfig>(YAML::Load(recorded), "checkpoint"));
+  } catch (const std::exception&) {
+    return recorded;  // an unknown key or bad YAML: it differs from any config of this build
+  }
 }
 
 std::vector<std::uint8_t> encode_training_checkpoint(const SnnTrainingCheckpoint& c) {

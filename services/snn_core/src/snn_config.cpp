@@ -56,6 +56,7 @@ void AdamConfig::validate(const config::Checker& at) const {
   at.in_range("lr_decay_start_episode", lr_decay_start_episode, 0, 100'000'000);
   at.in_range("lr_decay_episodes", lr_decay_episodes, 0, 100'000'000);
   at.positive("lr_final", lr_final);
+  at.require(lr_decay_episodes == 0 || lr_final <= lr, "lr_final", "must be <= lr when the rate decays");
 }
 
 double AdamConfig::learning_rate(std::uint64_t episodes_done) const {

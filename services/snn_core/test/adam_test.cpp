@@ -88,7 +88,7 @@ TEST(SnnAdam, RejectsAStateOfTheWrongShapeAndKeepsItsOwn) {
   EXPECT_THROW(adam.set_state(negative), std::invalid_argument);
 }
 
-TEST(SnnAdam, TheRateIsConstantWithoutADecayAndFollowsAHalfCosineToLrFinalWithOne) {
+TEST(SnnAdam, TheRateIsConstantWithoutADecayAndFallsOnAHalfCosineToTheFinalRateWithOne) {
   AdamConfig c;
   c.lr = 1e-3;
   for (std::uint64_t n : {0ULL, 1ULL, 500ULL, 1'000'000ULL}) EXPECT_EQ(c.learning_rate(n), 1e-3) << n;
@@ -148,7 +148,7 @@ TEST(SnnAdam, EachUpdateTakesTheRateOfItsEpisodeAndARestoredStateResumesTheSched
   EXPECT_NE(constant.fc1_bias[0], through.fc1_bias[0]);
 }
 
-TEST(SnnAdam, ADecayWithANonPositiveFinalRateOrANegativeLengthIsRefused) {
+TEST(SnnAdam, ADecayWithANonPositiveOrRisingFinalRateOrANegativeStartOrLengthIsRefused) {
   AdamConfig c;
   c.lr_final = 0.0;
   EXPECT_THROW(c.validate(config::Checker("optimiser")), config::ConfigError);
@@ -156,6 +156,13 @@ TEST(SnnAdam, ADecayWithANonPositiveFinalRateOrANegativeLengthIsRefused) {
   c.lr_decay_episodes = -1;
   EXPECT_THROW(c.validate(config::Checker("optimiser")), config::ConfigError);
   c.lr_decay_episodes = 10;
+  EXPECT_NO_THROW(c.validate(config::Checker("optimiser")));
+  c.lr_decay_start_episode = -1;
+  EXPECT_THROW(c.validate(config::Checker("optimiser")), config::ConfigError);
+  c.lr_decay_start_episode = 0;
+  c.lr_final = 2.0 * c.lr;  // a "decay" that would raise the rate
+  EXPECT_THROW(c.validate(config::Checker("optimiser")), config::ConfigError);
+  c.lr_decay_episodes = 0;  // no decay: lr_final is not used
   EXPECT_NO_THROW(c.validate(config::Checker("optimiser")));
 }
 

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <yaml-cpp/yaml.h>
 
 namespace spikeservo::snn {
 namespace {
@@ -185,6 +186,29 @@ TEST(SnnCheckpoint, AFileFromBeforeTheLeakyOutputIsReadAsThePapersMemorylessRead
   } catch (const CheckpointError& e) {
     EXPECT_NE(std::string(e.what()).find("output_decay"), std::string::npos) << e.what();
   }
+}
+
+TEST(SnnCheckpoint, ARecordedTrainingSectionFromBeforeTheRateDecayReadsAsTheDefaultsOfItsNewKeys) {
+  SnnTrainingConfig now;
+  now.optimiser.lr = 1e-3;
+  const std::string text = training_config_text(now);
+  // What a build without the decay's keys recorded for the same section.
+  YAML::Node old = YAML::Load(text);
+  for (const char* key : {"lr_decay_start_episode", "lr_decay_episodes", "lr_final"}) {
+    ASSERT_TRUE(old["optimiser"][key].IsDefined()) << key;
+    old["optimiser"].remove(key);
+  }
+  YAML::Emitter e;
+  e << YAML::Flow << old;
+  const std::string recorded = e.c_str();
+  ASSERT_NE(recorded, text);
+  EXPECT_EQ(current_training_config_text(recorded), text);
+  // A section that differs still differs, and one this build cannot read comes back unchanged.
+  SnnTrainingConfig decaying = now;
+  decaying.optimiser.lr_decay_episodes = 100;
+  EXPECT_NE(current_training_config_text(training_config_text(decaying)), text);
+  EXPECT_EQ(current_training_config_text("{optimiser: {lr: 0.001, momentum: 0.9}}"), "{optimiser: {lr: 0.001, momentum: 0.9}}");
+  EXPECT_EQ(current_training_config_text(""), "");
 }
 
 TEST(SnnCheckpoint, EveryMalformedFileIsRejectedWithAClearError) {

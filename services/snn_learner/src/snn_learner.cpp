@@ -132,8 +132,8 @@ void SnnLearner::resume() {
                                          path.string(), plan == c.run_state.end() ? "none recorded" : plan->second,
                                          plan_identity()));
   }
-  const std::string training = snn::make_training_checkpoint(trainer_).training_config;
-  if (c.training_config != training) {
+  const std::string training = snn::training_config_text(trainer_.config().training);
+  if (snn::current_training_config_text(c.training_config) != training) {
     throw std::runtime_error(fmt::format("--resume: {} was trained with another snn.training section ({}); this run has {}",
                                          path.string(), c.training_config, training));
   }

@@ -103,10 +103,10 @@ struct AdamConfig {
   double beta2 = 0.999;          // torch default
   double eps = 1e-8;             // torch default
   double weight_decay = 1e-6;    // paper 2.3
-  // Learning-rate decay over the trained episodes (one Adam update each): lr until
-  // lr_decay_start_episode, then a half cosine down to lr_final over lr_decay_episodes (the shape
-  // of torch's CosineAnnealingLR with T_max = lr_decay_episodes, eta_min = lr_final), then lr_final.
-  // lr_decay_episodes 0 = a constant lr, as the paper trains.
+  // Learning-rate decay over the trained episodes (one Adam update each; a dropped attempt is not
+  // one): lr until lr_decay_start_episode, then a half cosine down to lr_final (<= lr) over
+  // lr_decay_episodes (the shape of torch's CosineAnnealingLR with T_max = lr_decay_episodes,
+  // eta_min = lr_final), then lr_final. lr_decay_episodes 0 = a constant lr, as the paper trains.
   int lr_decay_start_episode = 0;
   int lr_decay_episodes = 0;
   double lr_final = 1e-5;
