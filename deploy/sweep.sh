@@ -13,7 +13,7 @@
 # (snn.model.KEY) and to snn_inference (model.KEY) alike, and physics:KEY=VALUE, camera:KEY=VALUE
 # or expert:KEY=VALUE overrides of those services, for training and evaluation alike. '#' starts a
 # comment. E.g.
-#   main   dagger.beta=0.5 dagger.start_episode=300
+#   main   dagger.beta=0.8 dagger.start_episode=300
 #   bc_only  dagger.beta=0 model:output_stages=1 model:output_decay=0
 #   paper_floating_marker  dagger.beta=0 model:output_decay=0 physics:board_collides=false
 #

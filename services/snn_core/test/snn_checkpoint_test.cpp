@@ -207,6 +207,11 @@ TEST(SnnCheckpoint, ARecordedTrainingSectionFromBeforeTheRateDecayReadsAsTheDefa
   SnnTrainingConfig decaying = now;
   decaying.optimiser.lr_decay_episodes = 100;
   EXPECT_NE(current_training_config_text(training_config_text(decaying)), text);
+  YAML::Node old_other = YAML::Load(recorded);
+  old_other["optimiser"]["lr"] = 2e-3;
+  YAML::Emitter e2;
+  e2 << YAML::Flow << old_other;
+  EXPECT_NE(current_training_config_text(e2.c_str()), text) << "an older section with another rate";
   EXPECT_EQ(current_training_config_text("{optimiser: {lr: 0.001, momentum: 0.9}}"), "{optimiser: {lr: 0.001, momentum: 0.9}}");
   EXPECT_EQ(current_training_config_text(""), "");
 }

@@ -1,3 +1,4 @@
+#include "spikeservo/snn/safetensors.hpp"
 #include "spikeservo/snn/snn_checkpoint.hpp"
 #include "spikeservo/snn/snn_weights_packet.hpp"
 #include "spikeservo/snn_learner/episode_planner.hpp"
@@ -7,9 +8,9 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <array>
-
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -399,6 +400,41 @@ TEST_F(SnnLearnerTest, ResumeRefusesAMissingCheckpointOrAnotherPlan) {
   bigger.snn.model.neurons = 9;
   SnnLearner b(bigger, TaskConfig{});
   EXPECT_THROW(b.resume(), snn::CheckpointError);
+}
+
+TEST_F(SnnLearnerTest, ACheckpointFromBeforeTheRateDecayResumesAndOneWithAnotherRateIsRefused) {
+  SnnLearner l(small_config(dir_), TaskConfig{});
+  l.start_fresh();
+  EpisodeRecorder r;
+  run(l, r, 2);
+  // Rewrite the checkpoint as a build without the decay's keys wrote it.
+  const auto path = l.checkpoint_dir() / "training_state.safetensors";
+  auto c = snn::decode_training_checkpoint(snn::read_file_bytes(path));
+  const auto rewrite = [&](double lr) {
+    YAML::Node t = YAML::Load(c.training_config);
+    for (const char* key : {"lr_decay_start_episode", "lr_decay_episodes", "lr_final"}) {
+      ASSERT_TRUE(t["optimiser"].remove(key)) << key;
+    }
+    t["optimiser"]["lr"] = lr;
+    YAML::Emitter e;
+    e << YAML::Flow << t;
+    snn::SnnTrainingCheckpoint old = c;
+    old.training_config = e.c_str();
+    snn::write_file_atomic(path, snn::encode_training_checkpoint(old));
+  };
+  rewrite(small_config(dir_).snn.training.optimiser.lr);
+  SnnLearner resumed(small_config(dir_), TaskConfig{});
+  EXPECT_NO_THROW(resumed.resume());
+  EXPECT_EQ(resumed.trainer().episodes(), 2U);
+
+  rewrite(2.0 * small_config(dir_).snn.training.optimiser.lr);
+  SnnLearner other(small_config(dir_), TaskConfig{});
+  try {
+    other.resume();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("another snn.training section"));
+  }
 }
 
 // A full disk under the log (here /dev/full): the checkpoint refuses to count an episode whose

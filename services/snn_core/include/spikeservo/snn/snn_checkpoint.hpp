@@ -78,8 +78,9 @@ SnnTrainingCheckpoint make_training_checkpoint(const SnnTrainer<float>& trainer)
 // A training section as SnnTrainingCheckpoint::training_config records it (YAML, flow style).
 std::string training_config_text(const SnnTrainingConfig& training);
 // `recorded` read back and written again with this build's keys, so that a checkpoint written
-// before a key existed compares equal to a run that leaves it at its default. Text that does not
-// parse as a training section (or is empty) comes back unchanged.
+// before a key existed compares equal to a run that leaves it at its default. That is right only
+// while a new key's default reproduces what older builds did (the rate decay's is "off"). Text
+// that does not parse as a training section (or is empty) comes back unchanged.
 std::string current_training_config_text(const std::string& recorded);
 std::vector<std::uint8_t> encode_training_checkpoint(const SnnTrainingCheckpoint& ckpt);
 SnnTrainingCheckpoint decode_training_checkpoint(std::span<const std::uint8_t> bytes, std::string_view source = "<buffer>");
