@@ -429,12 +429,8 @@ TEST_F(SnnLearnerTest, ACheckpointFromBeforeTheRateDecayResumesAndOneWithAnother
 
   rewrite(2.0 * small_config(dir_).snn.training.optimiser.lr);
   SnnLearner other(small_config(dir_), TaskConfig{});
-  try {
-    other.resume();
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("another snn.training section"));
-  }
+  EXPECT_THAT([&] { other.resume(); },
+              testing::ThrowsMessage<std::runtime_error>(HasSubstr("another snn.training section")));
 }
 
 // A full disk under the log (here /dev/full): the checkpoint refuses to count an episode whose
