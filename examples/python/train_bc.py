@@ -438,7 +438,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     curriculum, dagger = resolve_plan(args)
     if args.lr is not None:
         training.optimiser.lr = args.lr
-        training.optimiser.validate()  # --lr below a decaying config's lr_final is refused
+        try:
+            training.optimiser.validate()  # --lr below a decaying config's lr_final is refused
+        except ValueError as e:
+            raise SystemExit(f"train_bc.py: --lr {args.lr:g}: {e}") from None
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
     torch.set_num_threads(1)  # deterministic and light; the environment uses the other core
