@@ -43,7 +43,7 @@ void Adam<S>::step(SnnParams<S>& params, const SnnParams<S>& grad) {
     throw std::invalid_argument("Adam::step: parameter, gradient and moment shapes differ");
   }
   AdamConfig at_step = config_;
-  at_step.lr = config_.learning_rate(state_.step);
+  at_step.lr = next_learning_rate();
   ++state_.step;
   SnnParams<S>::for_each(
       [&](std::string_view, auto& p, const auto& g, auto& m, auto& v) {

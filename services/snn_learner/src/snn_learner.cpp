@@ -330,7 +330,7 @@ Verdict SnnLearner::judge(const Attempt& a) {
   if (n < 2) return drop(fmt::format("only {} step(s) flew: nothing to learn from", n), false);
 
   const auto t0 = std::chrono::steady_clock::now();
-  record_.learning_rate = config_.snn.training.optimiser.learning_rate(trainer_.optimiser_state().step);
+  record_.learning_rate = trainer_.next_learning_rate();
   record_.loss = trainer_.train_episode(recorder.observations(n), recorder.targets(n));
   record_.train_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   record_.trained = true;

@@ -30,9 +30,11 @@ class Adam {
  public:
   Adam(const AdamConfig& config, const SnnModelConfig& model);
 
-  // One update of every tensor of `params` with gradient `grad`, at the rate
-  // config.learning_rate(state().step) (the schedule resumes with a restored state).
+  // One update of every tensor of `params` with gradient `grad`, at next_learning_rate() (the
+  // schedule resumes with a restored state).
   void step(SnnParams<S>& params, const SnnParams<S>& grad);
+  // The rate the next step() uses: config.learning_rate of the updates done.
+  [[nodiscard]] double next_learning_rate() const { return config_.learning_rate(state_.step); }
 
   [[nodiscard]] const AdamState<S>& state() const { return state_; }
   // Throws std::invalid_argument (and keeps the current state) if shapes differ or values are

@@ -34,6 +34,8 @@ class SnnTrainer {
   [[nodiscard]] const SnnParams<S>& params() const { return params_; }
   [[nodiscard]] const SnnParams<S>& last_gradient() const { return grad_; }
   [[nodiscard]] const AdamState<S>& optimiser_state() const { return adam_.state(); }
+  // Adam's rate for the next train_episode (optimiser.lr_decay_*).
+  [[nodiscard]] double next_learning_rate() const { return adam_.next_learning_rate(); }
   [[nodiscard]] std::uint64_t episodes() const { return episodes_; }
   [[nodiscard]] SnnBptt<S>& engine() { return bptt_; }
 
