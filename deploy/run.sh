@@ -44,7 +44,8 @@ while [ $# -gt 0 ]; do
              # What deploy/config changes from the paper, set back: model keys for the learner,
              # snn_inference and evaluate alike, loss keys for the learner.
              paper_model=(model.output_decay=0 model.output_stages=1 model.internal_steps=8
-                          'model.v_max_mps=[0.35,0.35,0.25]' 'model.command_limit_mps=[0,0,0]')
+                          'model.v_max_mps=[0.35,0.35,0.25]' 'model.command_limit_mps=[0,0,0]'
+                          model.prime_steps=0)
              for kv in loss.rate_penalty=episode loss.rate_high=0.18 loss.jerk_weight=0.02 loss.rate_weight=0.01 \
                        optimiser.lr=1e-4 optimiser.lr_decay_episodes=0; do
                learner_extra+=(--set "snn.training.$kv")

@@ -291,7 +291,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         tmp.mkdir(parents=True, exist_ok=True)
         paper = st.SnnModelConfig(output_decay=0.0)
         odd = st.SnnModelConfig(proj_hidden=21, neurons=37, internal_steps=5, v_th=0.25, v_leak=0.02, v_reset=-0.05,
-                                output_decay=0.7, output_stages=2, v_max_mps=(0.3, 0.4, 0.2))
+                                output_decay=0.7, output_stages=2, v_max_mps=(0.3, 0.4, 0.2), prime_steps=7)
         recipe = st.SnnTrainingConfig()  # the main job's loss (deploy/config/snn_learner.yaml)
         recipe.loss.rate_high, recipe.loss.rate_penalty = 0.15, "step"
         recipe.loss.jerk_weight, recipe.loss.rate_weight = 2.0, 1.0

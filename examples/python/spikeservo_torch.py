@@ -12,7 +12,9 @@ The rate-decoded LIF policy of docs/snn.md (services/snn_core): per control step
     v_cmd = leaky output of c        `output_stages` low-passes with decay `output_decay`
 
 The LIF state (v, i) and the leaky output's stages start at (v_leak, 0) and 0 at episode start and
-carry from one control step to the next. Every step is float32 and in the C++ order of operations,
+carry from one control step to the next. With `prime_steps` > 0 the episode's first observation is
+first run for that many steps, their commands discarded, and the state they leave is where the
+episode starts (a constant for training, as the C++ detaches it). Every step is float32 and in the C++ order of operations,
 so spike counts equal `spikeservo-snn replay`'s and commands agree to rounding (check_replay.py).
 
 Training: the spike is the Heaviside step in the forward pass and SuperSpike's
@@ -63,6 +65,7 @@ __all__ = [
 OBS_DIM = 6  # o = [q, dx, dy, s, gx, gy] (paper eq. 1)
 CMD_DIM = 3  # [vx, vy, vz], world frame, m/s
 MAX_OUTPUT_STAGES = 4  # snn_config.hpp kMaxOutputStages
+MAX_PRIME_STEPS = 1000  # snn_config.hpp kMaxPrimeSteps
 
 WEIGHTS_FORMAT = "spikeservo-snn-weights"  # snn_checkpoint.hpp kWeightsFormat
 TRAINING_FORMAT = "spikeservo-snn-training"
@@ -106,6 +109,7 @@ class SnnModelConfig:
     output_decay: float = 0.8  # leaky output d (this project; the paper's readout is 0)
     output_stages: int = 1
     command_limit_mps: Tuple[float, float, float] = (0.0, 0.0, 0.0)  # flown command's clip; 0: none
+    prime_steps: int = 0  # steps run on an episode's first observation before its first command; 0: from rest
 
     def __post_init__(self) -> None:
         self.v_max_mps = tuple(float(v) for v in self.v_max_mps)
@@ -137,14 +141,18 @@ class SnnModelConfig:
         need(len(self.command_limit_mps) == 3 and all(0 <= v < math.inf for v in self.command_limit_mps),
              "command_limit_mps", "must be 3 finite non-negative values (0: no clip)")
         need(all(math.isfinite(v) for v in self.v_max_mps), "v_max_mps", "must be finite")
+        need(0 <= self.prime_steps <= MAX_PRIME_STEPS, "prime_steps", f"must be in [0, {MAX_PRIME_STEPS}]")
 
     def to_metadata(self) -> Dict[str, str]:
         """`model.<key>` strings as the C++ writes them ("model.v_th": "0.3")."""
         out = {}
         for f in dataclasses.fields(self):
             out["model." + f.name] = _yaml_scalar_text(getattr(self, f.name))
-        if not any(self.command_limit_mps):  # as snn_checkpoint.cpp: no clip is written as a file without the key
+        # As snn_checkpoint.cpp written_model: an option at its "off" value is left out of the file.
+        if not any(self.command_limit_mps):
             del out["model.command_limit_mps"]
+        if self.prime_steps == 0:
+            del out["model.prime_steps"]
         return out
 
     @classmethod
@@ -549,13 +557,29 @@ class SnnPolicy(torch.nn.Module):
         out = torch.zeros((*batch_shape, c.output_stages, CMD_DIM), dtype=torch.float32, device=dev)
         return SnnState(v, i, out)
 
+    def start_state(self, obs: torch.Tensor) -> SnnState:
+        """The state an episode whose first observation is obs [..., 6] starts from: the rest state
+        (initial_state), run for `prime_steps` control steps on obs with the commands discarded
+        (detail::prime in the C++). Computed without autograd: the C++ training pass takes the primed
+        state as a constant of the graph."""
+        state = self.initial_state(obs.shape[:-1])
+        if self.config.prime_steps == 0:
+            return state
+        with torch.no_grad():
+            x = self._project(obs)
+            v, i, output = state
+            for _ in range(self.config.prime_steps):
+                rbar, _, v, i = self._lif(x, v, i)
+                _, output = self._leaky(self._readout(rbar), output)
+        return SnnState(v, i, output)
+
     def step(self, obs: torch.Tensor, state: Optional[SnnState] = None):
-        """One control step from obs [..., 6] (float32). Returns (v_cmd [..., 3], state, spikes [...],
-        rbar [..., neurons]). No clamping of the observation here (spikeservo-snn replay does none);
+        """One control step from obs [..., 6] (float32); state None: the episode's first step, from
+        start_state(obs). Returns (v_cmd [..., 3], state, spikes [...], rbar [..., neurons]). No clamping of the observation here (spikeservo-snn replay does none);
         SnnController clamps as snn_inference does. The command is clipped to model.command_limit_mps
         as SnnPolicy clips it (limit_command); forward(), the training pass, is not."""
         if state is None:
-            state = self.initial_state(obs.shape[:-1])
+            state = self.start_state(obs)
         x = self._project(obs)
         rbar, spikes, v, i = self._lif(x, state.v, state.i)
         cmd, out = self._leaky(self._readout(rbar), state.output)
@@ -566,7 +590,8 @@ class SnnPolicy(torch.nn.Module):
         return cmd, SnnState(v, i, out), spikes, rbar
 
     def forward(self, obs: torch.Tensor, state: Optional[SnnState] = None, truncation_steps: int = 0):
-        """A whole episode: obs [T, 6] or [T, B, 6] float32, from `state` (default: episode start).
+        """A whole episode: obs [T, 6] or [T, B, 6] float32, from `state` (default: episode start,
+        start_state(obs[0])).
 
         truncation_steps > 0 detaches the state entering control step t when t is a positive
         multiple of it (paper Algorithm 1, line 12; snn_bptt.cpp); the values are unchanged.
@@ -576,7 +601,7 @@ class SnnPolicy(torch.nn.Module):
             raise ValueError(f"obs must be [T, {OBS_DIM}] or [T, B, {OBS_DIM}], got {list(obs.shape)}")
         steps = obs.shape[0]
         if state is None:
-            state = self.initial_state(obs.shape[1:-1])
+            state = self.start_state(obs[0])
         x_all = self._project(obs)  # the projection does not depend on the state: one pass for all steps
         v, i = state.v, state.i
         output = state.output
@@ -644,6 +669,7 @@ class SnnController:
     def __init__(self, policy: SnnPolicy):
         self.policy = policy.eval()
         self.state: Optional[SnnState] = None
+        self._starting: Optional[np.ndarray] = None  # rows reset since their last step (to prime)
         self.last_spikes: Optional[np.ndarray] = None
         self.last_rate: Optional[np.ndarray] = None
 
@@ -652,11 +678,8 @@ class SnnController:
         if rows is None or self.state is None:
             self.state = None
             return
-        idx = torch.as_tensor(np.flatnonzero(rows) if np.asarray(rows).dtype == bool else np.atleast_1d(rows),
-                              dtype=torch.long)
-        fresh = self.policy.initial_state((len(idx),))
-        for mine, new in zip(self.state, fresh):
-            mine[idx] = new
+        idx = np.flatnonzero(rows) if np.asarray(rows).dtype == bool else np.atleast_1d(rows)
+        self._starting[idx] = True  # their state is made from their next observation (start_state)
 
     def __call__(self, obs, info: Optional[Mapping[str, Any]] = None) -> np.ndarray:
         o = np.asarray(obs)
@@ -669,7 +692,13 @@ class SnnController:
             if first.any():
                 self.reset(first)
         with torch.no_grad():
-            cmd, self.state, spikes, rbar = self.policy.step(torch.from_numpy(o), self.state)
+            obs_t = torch.from_numpy(o)
+            if self.state is not None and self._starting.any():
+                idx = torch.as_tensor(np.flatnonzero(self._starting), dtype=torch.long)
+                for mine, new in zip(self.state, self.policy.start_state(obs_t[idx])):
+                    mine[idx] = new
+            cmd, self.state, spikes, rbar = self.policy.step(obs_t, self.state)
+            self._starting = np.zeros(o.shape[0], dtype=bool)
         self.last_spikes = spikes.numpy().astype(np.int64)
         self.last_rate = (spikes / (self.policy.config.neurons * self.policy.config.internal_steps)).numpy()
         out = cmd.numpy().astype(np.float64)

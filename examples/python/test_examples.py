@@ -7,6 +7,7 @@ against the built spikeservo-snn when it exists.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import struct
 import os
@@ -67,9 +68,14 @@ def test_plain_state_dict_is_written_without_metadata(tmp_path):
 
 
 def test_metadata_config_round_trip_and_old_files_without_output_decay():
-    odd = st.SnnModelConfig(proj_hidden=21, neurons=37, output_decay=0.7, output_stages=2, v_max_mps=(0.3, 0.4, 0.2))
+    odd = st.SnnModelConfig(proj_hidden=21, neurons=37, output_decay=0.7, output_stages=2, v_max_mps=(0.3, 0.4, 0.2),
+                            prime_steps=7)
     assert st.SnnModelConfig.from_metadata(odd.to_metadata()) == odd
+    assert odd.to_metadata()["model.prime_steps"] == "7"
     meta = st.SnnModelConfig().to_metadata()
+    assert "model.prime_steps" not in meta  # as the C++ writes an unprimed file
+    with pytest.raises(ValueError, match="model.prime_steps"):
+        st.SnnModelConfig(prime_steps=1001).validate()
     del meta["model.output_decay"]
     assert st.SnnModelConfig.from_metadata(meta).output_decay == 0.0  # as the C++ reader
     assert st.SnnModelConfig.from_metadata({"format": st.WEIGHTS_FORMAT}) is None
@@ -152,6 +158,30 @@ def test_stepping_equals_the_episode_forward_and_reset_starts_over():
     ctl(np.stack([obs[0], obs[0]]))
     out = ctl(np.stack([obs[1], obs[0]]), info={"step": np.array([1, 0])})
     assert np.array_equal(out[0], cmds[1]) and np.array_equal(out[1], cmds[0])
+
+
+def test_a_primed_episode_flies_as_an_unprimed_one_after_its_first_observation_held_for_prime_steps():
+    torch.manual_seed(4)
+    primed = st.SnnPolicy(st.SnnModelConfig(output_decay=0.75, output_stages=3, prime_steps=40))
+    rest = st.SnnPolicy(dataclasses.replace(primed.config, prime_steps=0))
+    rest.load_state_dict(primed.state_dict())
+    obs = torch.from_numpy(check_replay.servo_observations(np.random.default_rng(4), 30))
+    held = torch.cat([obs[:1].expand(40, -1), obs])
+    with torch.no_grad():
+        want = rest(held)["cmd"][40:]
+        got = primed(obs)["cmd"]
+    assert torch.equal(got, want)  # bit for bit, as the C++ (snn_policy_test)
+    assert not torch.equal(got[0], rest(obs)["cmd"][0])
+    # The controller primes each row again after its reset, on that row's own observation.
+    ctl = st.SnnController(primed)
+    first = np.array([ctl(o) for o in obs.numpy()[:3]])
+    assert np.array_equal(first, got[:3].numpy().astype(np.float64))
+    out = ctl(np.stack([obs.numpy()[3], obs.numpy()[0]]), info={"step": np.array([3, 0])})
+    assert np.array_equal(out[1], first[0])
+    # The primed state is a constant for training (the C++ detaches it): it carries no graph.
+    start = primed.start_state(obs[0])
+    assert not any(t.requires_grad for t in start)
+    assert rest.start_state(obs[0]).i.abs().max() == 0  # unprimed: the rest state
 
 
 def test_a_command_limit_clips_the_flown_step_and_leaves_the_training_forward_alone():

@@ -203,7 +203,7 @@ CModule render_c_module(const SnnModelConfig& model, const SnnParams<float>& par
   const Eigen::Vector3f command_limit = model.command_limit_mps.cast<float>();
   const bool limited = (command_limit.array() > 0.0F).any();
 
-  const std::map<std::string, bool> flags{{"leaky", leaky}, {"limited", limited}};
+  const std::map<std::string, bool> flags{{"leaky", leaky}, {"limited", limited}, {"primed", model.prime_steps > 0}};
   std::map<std::string, std::string> vars{
       {"prefix", std::string(prefix)},
       {"PREFIX", upper(prefix)},
@@ -215,6 +215,7 @@ CModule render_c_module(const SnnModelConfig& model, const SnnParams<float>& par
       {"neurons", std::to_string(model.neurons)},
       {"internal_steps", std::to_string(model.internal_steps)},
       {"output_stages", std::to_string(leaky ? model.output_stages : 0)},
+      {"prime_steps", std::to_string(model.prime_steps)},
       {"weights", weight_arrays(prefix, params)},
       {"lif_a", c_float(lif.a)},
       {"lif_neg_b", c_float(lif.neg_b)},

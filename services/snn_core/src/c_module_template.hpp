@@ -41,6 +41,7 @@ extern "C" {
 #define {{PREFIX}}_NEURONS {{neurons}}
 #define {{PREFIX}}_INTERNAL_STEPS {{internal_steps}}  /* LIF steps per control step */
 #define {{PREFIX}}_OUTPUT_STAGES {{output_stages}}  /* leaky output stages; 0: the memoryless readout */
+#define {{PREFIX}}_PRIME_STEPS {{prime_steps}}  /* steps the first step after reset runs first on its obs */
 
 /* What carries from one control step to the next. */
 typedef struct {
@@ -49,12 +50,17 @@ typedef struct {
 {{#leaky}}
   float output[{{PREFIX}}_CMD_DIM][{{PREFIX}}_OUTPUT_STAGES]; /* each output stage's last value, m/s */
 {{/leaky}}
+{{#primed}}
+  uint32_t primed; /* 0 until the first step after reset has primed the state */
+{{/primed}}
 } {{prefix}}_state;
 
 /* Episode start: v = v_leak, i = 0{{#leaky}}, the output stages at 0{{/leaky}}. */
 void {{prefix}}_reset({{prefix}}_state* state);
 
-/* One control step from the camera's observation obs = [q, dx, dy, s, gx, gy]. A non-finite
+/* One control step from the camera's observation obs = [q, dx, dy, s, gx, gy]{{#primed}}; the first
+ * after reset first runs PRIME_STEPS steps on its obs, their commands discarded (that step costs
+ * PRIME_STEPS + 1 steps){{/primed}}. A non-finite
  * component is taken as 0; q and s are clamped to [0, 1], dx, dy, gx and gy to [-1, 1]. Writes the
  * velocity command [vx, vy, vz] (m/s, |cmd[j]| <= v_max[j], and <= the command limit where one is set) and returns the hidden layer's spikes
  * in this control step (0 .. NEURONS * INTERNAL_STEPS). */
@@ -166,6 +172,9 @@ void {{prefix}}_reset({{prefix}}_state* state) {
     }
   }
 {{/leaky}}
+{{#primed}}
+  state->primed = 0u;
+{{/primed}}
 }
 
 /* The projection in front of the LIF layer: the camera's clamp on obs, fc1, LayerNorm (biased
@@ -231,13 +240,12 @@ static inline int {{prefix}}_fc2_block(const float h[{{PREFIX}}_PROJ_HIDDEN], in
   return block;
 }
 
-uint32_t {{prefix}}_step({{prefix}}_state* state, const float obs[6], float cmd[3]) {
-  float h[{{PREFIX}}_PROJ_HIDDEN];
+/* The LIF layer, the readout and the leaky stages for one control step from the projection h:
+ * advances the state and writes the command before any limit to out. Returns the spike count. */
+static uint32_t {{prefix}}_advance({{prefix}}_state* state, const float h[{{PREFIX}}_PROJ_HIDDEN], float out[3]) {
   float u[3], t;
   uint32_t spikes = 0;
   int j, n, k;
-
-  {{prefix}}_project(obs, h);
 
   /* Per neuron: fc2's input current x, T LIF steps (Norse's order), and the event-driven readout
    * u += W_o[:, n] * rate for a neuron that fired, in increasing neuron order as the reference. */
@@ -281,14 +289,36 @@ uint32_t {{prefix}}_step({{prefix}}_state* state, const float obs[6], float cmd[
       state->output[j][k] = t;
     }
 {{/leaky}}
-{{#limited}}
-    if ({{prefix}}_cmd_limit[j] > 0.0f) {
-      if (t > {{prefix}}_cmd_limit[j]) t = {{prefix}}_cmd_limit[j];
-      if (t < -{{prefix}}_cmd_limit[j]) t = -{{prefix}}_cmd_limit[j];
-    }
-{{/limited}}
-    cmd[j] = t;
+    out[j] = t;
   }
+  return spikes;
+}
+
+uint32_t {{prefix}}_step({{prefix}}_state* state, const float obs[6], float cmd[3]) {
+  float h[{{PREFIX}}_PROJ_HIDDEN];
+  uint32_t spikes;
+{{#limited}}
+  int j;
+{{/limited}}
+
+  {{prefix}}_project(obs, h);
+{{#primed}}
+  if (state->primed == 0u) {
+    float discarded[3];
+    int p;
+    for (p = 0; p < {{PREFIX}}_PRIME_STEPS; ++p) (void){{prefix}}_advance(state, h, discarded);
+    state->primed = 1u;
+  }
+{{/primed}}
+  spikes = {{prefix}}_advance(state, h, cmd);
+{{#limited}}
+  for (j = 0; j < {{PREFIX}}_CMD_DIM; ++j) {
+    if ({{prefix}}_cmd_limit[j] > 0.0f) {
+      if (cmd[j] > {{prefix}}_cmd_limit[j]) cmd[j] = {{prefix}}_cmd_limit[j];
+      if (cmd[j] < -{{prefix}}_cmd_limit[j]) cmd[j] = -{{prefix}}_cmd_limit[j];
+    }
+  }
+{{/limited}}
   return spikes;
 }
 )tmpl";

@@ -1,6 +1,6 @@
 #include "spikeservo/snn/snn_bptt.hpp"
 
-#include "spikeservo/snn/detail/forward_kernels.hpp"
+#include "spikeservo/snn/detail/untaped_step.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -31,6 +31,8 @@ SnnBptt<S>::SnnBptt(const SnnModelConfig& model, const SnnTrainingConfig& traini
   x_.setZero(model_.neurons);
   gv_.setZero(model_.neurons);
   gi_.setZero(model_.neurons);
+  prime_scratch_.resize(model_);
+  primed_state_ = state_;
 }
 
 template <class S>
@@ -95,6 +97,16 @@ SnnStep<S> SnnBptt<S>::step(const ObsVec<S>& o) {
   const Eigen::Index t = steps_;
   const Eigen::Index n = model_.neurons;
   const int trunc = training_.truncation_steps;
+  if (t == 0 && model_.prime_steps > 0) {
+    // Untaped: the primed state enters step 0 as a constant, as at a truncation boundary.
+    const detail::StepConstants<S> c{p, lif_, v_max_, eps_, output_decay_, model_.output_stages};
+    with_spike([&](const auto& spike) {
+      detail::prime(c, spike, model_.prime_steps, o, state_, prime_scratch_);
+      return 0;
+    });
+    if (pinned_primed_) state_ = *pinned_primed_;
+  }
+  if (t == 0) primed_state_ = state_;  // pre-sized: no allocation
   if (trunc > 0 && t > 0 && t % trunc == 0) {
     const auto k = static_cast<std::size_t>(t / trunc - 1);
     if (k < pinned_.size()) state_ = pinned_[k];

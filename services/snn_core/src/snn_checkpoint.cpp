@@ -201,7 +201,9 @@ void require_format(const SafetensorsView& view, std::string_view format, std::s
 
 YAML::Node written_model(const SnnModelConfig& model) {
   YAML::Node n = config::YamlWriter::to_node(model);
+  // Options at their "off" value are left out, so such a file is what it was before they existed.
   if (model.command_limit_mps.isZero(0.0)) n.remove("command_limit_mps");
+  if (model.prime_steps == 0) n.remove("prime_steps");
   return n;
 }
 

@@ -31,6 +31,7 @@ void SnnModelConfig::validate(const config::Checker& at) const {
   at.all_non_negative("command_limit_mps", command_limit_mps);
   at.require(command_limit_mps.allFinite(), "command_limit_mps", "must be finite (0: no clip)");
   at.require(v_max_mps.allFinite(), "v_max_mps", "must be finite");
+  at.in_range("prime_steps", prime_steps, 0, kMaxPrimeSteps);
 }
 
 void SnnLossConfig::validate(const config::Checker& at) const {

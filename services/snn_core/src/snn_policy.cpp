@@ -1,6 +1,6 @@
 #include "spikeservo/snn/snn_policy.hpp"
 
-#include "spikeservo/snn/detail/forward_kernels.hpp"
+#include "spikeservo/snn/detail/untaped_step.hpp"
 
 #include <stdexcept>
 
@@ -32,12 +32,7 @@ void SnnPolicy<S>::size_buffers() {
   const auto& m = model_->config();
   state_.v.resize(m.neurons);
   state_.i.resize(m.neurons);
-  a1_.resize(m.proj_hidden);
-  nrm_.resize(m.proj_hidden);
-  y_.resize(m.proj_hidden);
-  h_.resize(m.proj_hidden);
-  x_.resize(m.neurons);
-  rbar_.setZero(m.neurons);
+  scratch_.resize(m);
 }
 
 template <class S>
@@ -45,7 +40,8 @@ void SnnPolicy<S>::reset() {
   state_.v.setConstant(model_->lif().v_leak);
   state_.i.setZero();
   state_.output.setZero();
-  rbar_.setZero();
+  scratch_.rbar.setZero();
+  primed_ = false;
 }
 
 template <class S>
@@ -64,21 +60,17 @@ void SnnPolicy<S>::set_model(std::shared_ptr<const SnnModel<S>> model) {
 template <class S>
 SnnStep<S> SnnPolicy<S>::step(const ObsVec<S>& o) {
   const SnnModel<S>& m = *model_;
-  const SnnParams<S>& p = m.params();
-  const auto n = static_cast<Eigen::Index>(m.config().neurons);
-  detail::affine(p.fc1_weight, p.fc1_bias.data(), o.data(), a1_.data());
-  detail::layer_norm_silu(a1_.size(), a1_.data(), p.ln_weight.data(), p.ln_bias.data(), m.layer_norm_eps(), nrm_.data(),
-                          y_.data(), h_.data());
-  detail::affine(p.fc2_weight, p.fc2_bias.data(), h_.data(), x_.data());
-  const S spikes = detail::lif_forward(m.lif(), detail::HeavisideSpike<S>{}, n, x_.data(), state_.v.data(),
-                                       state_.i.data(), rbar_.data(), static_cast<S*>(nullptr));
+  const detail::StepConstants<S> c = m.step_constants();
+  const detail::HeavisideSpike<S> spike;
+  if (!primed_) {
+    detail::prime(c, spike, m.config().prime_steps, o, state_, scratch_);
+    primed_ = true;
+  }
   SnnStep<S> out;
-  S tanh_u[kCmdDim], raw[kCmdDim];
-  detail::readout(p.readout_weight, p.readout_bias.data(), m.v_max_mps(), rbar_.data(), tanh_u, raw);
-  detail::leaky_output(m.output_decay(), m.output_stages(), raw, state_.output, out.v_cmd_mps.data());
+  const S spikes = detail::untaped_step(c, spike, o, state_, scratch_, out.v_cmd_mps.data());
   detail::limit_command(m.command_limit_mps(), out.v_cmd_mps.data());
   out.spikes = static_cast<std::uint32_t>(spikes);
-  out.rate = spikes / static_cast<S>(static_cast<double>(n) * m.lif().steps);
+  out.rate = spikes / static_cast<S>(static_cast<double>(m.config().neurons) * m.lif().steps);
   return out;
 }
 

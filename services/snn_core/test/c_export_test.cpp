@@ -146,6 +146,21 @@ TEST(CExportRender, TheLeakyOutputStateExistsOnlyWhenTheModelHasALeakyOutput) {
   EXPECT_THAT(paper.source, Not(HasSubstr("out_decay")));
 }
 
+TEST(CExportRender, OnlyAPrimedModelsModuleCarriesAPrimedFlagAndPrimesInItsFirstStep) {
+  SnnModelConfig m;
+  const CModuleProvenance prov{"w", "h", "v"};
+  const CModule rest = render_c_module(m, SnnParams<float>::pytorch_default(m, 1), prov);
+  EXPECT_THAT(rest.header, Not(HasSubstr("primed")));
+  EXPECT_THAT(rest.source, Not(HasSubstr("primed")));
+  EXPECT_THAT(rest.header, HasSubstr("#define SPIKESERVO_POLICY_PRIME_STEPS 0"));
+  m.prime_steps = 50;
+  const CModule primed = render_c_module(m, SnnParams<float>::pytorch_default(m, 1), prov);
+  EXPECT_THAT(primed.header, HasSubstr("uint32_t primed;"));
+  EXPECT_THAT(primed.header, HasSubstr("#define SPIKESERVO_POLICY_PRIME_STEPS 50"));
+  EXPECT_THAT(primed.source, HasSubstr("state->primed = 0u;"));
+  EXPECT_THAT(primed.source, HasSubstr("p < SPIKESERVO_POLICY_PRIME_STEPS"));
+}
+
 TEST(CExportRender, ParametersThatDoNotFitOrAreNotFiniteAreRefused) {
   const SnnModelConfig m;
   auto p = SnnParams<float>::pytorch_default(m, 1);

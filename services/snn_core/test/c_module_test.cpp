@@ -135,7 +135,8 @@ TEST(ExportedCModule, ThePapersMemorylessReadoutMatchesSnnPolicy) {
   EXPECT_LE(c.max_command_diff_mps, kCommandTolerance_mps);
 }
 
-TEST(ExportedCModule, TwoLeakyStagesAtOddSizesWithANonZeroLeakAndANegativeResetMatchSnnPolicy) {
+TEST(ExportedCModule, TwoLeakyStagesAtOddSizesWithANonZeroLeakANegativeResetAndAPrimedStartMatchSnnPolicy) {
+  ASSERT_GT(load_model(SNN_TWO_STAGES_WEIGHTS)->config().prime_steps, 0) << "two_stages.yaml must prime";
   const Comparison c = compare<two_stages_state>(SNN_TWO_STAGES_WEIGHTS, two_stages_reset, two_stages_step);
   EXPECT_EQ(c.spike_mismatches, 0U);
   EXPECT_GT(c.at_limit, 0U) << "the command limit (two_stages.yaml) must clip some steps";
@@ -159,6 +160,29 @@ TEST(ExportedCModule, ResetStartsEveryEpisodeFromTheSameState) {
       }
     }
   }
+}
+
+// A primed module primes again after each reset, on that episode's own first observation.
+TEST(ExportedCModule, APrimedModulePrimesAgainAfterEachResetOnItsFirstObservation) {
+  const auto obs = recorded_observations();
+  SnnPolicy<float> policy(load_model(SNN_TWO_STAGES_WEIGHTS));
+  two_stages_state s;
+  std::uint64_t spikes = 0;
+  for (const std::size_t first : {std::size_t{0}, std::size_t{40}, std::size_t{0}}) {
+    policy.reset();
+    two_stages_reset(&s);
+    for (std::size_t t = first; t < first + 30; ++t) {
+      Obs clamped = obs[t];
+      clamp_observation(clamped);
+      const SnnStep<float> want = policy.step(Eigen::Map<const ObsVec<float>>(clamped.data()));
+      float cmd[3];
+      const std::uint32_t got = two_stages_step(&s, obs[t].data(), cmd);
+      ASSERT_EQ(got, want.spikes) << "episode from " << first << ", step " << t;
+      for (int j = 0; j < kCmdDim; ++j) ASSERT_NEAR(cmd[j], want.v_cmd_mps(j), kCommandTolerance_mps);
+      spikes += got;
+    }
+  }
+  EXPECT_GT(spikes, 0U);
 }
 
 TEST(ExportedCModule, ANonFiniteObservationComponentIsTakenAsZero) {

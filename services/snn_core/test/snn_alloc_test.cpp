@@ -27,7 +27,9 @@ TEST(SnnAlloc, TheCounterSeesAllocations) {
 }
 
 TEST(SnnAlloc, InferenceStepAndResetNeverAllocate) {
-  const SnnModelConfig m;
+  SnnModelConfig m;
+  m.prime_steps = 50;  // the first step of each episode primes the state
+  m.output_stages = 3;
   SnnPolicy<float> policy(std::make_shared<const SnnModel<float>>(m, SnnParams<float>::pytorch_default(m, 1)));
   Rng rng(1);
   const auto obs = testing::random_obs<float>(rng, 600);
@@ -43,6 +45,7 @@ TEST(SnnAlloc, InferenceStepAndResetNeverAllocate) {
 
 TEST(SnnAlloc, TrainingForwardStepsDoNotAllocateOnceReserved) {
   SnnConfig cfg;
+  cfg.model.prime_steps = 50;
   SnnBptt<float> engine(cfg.model, cfg.training);
   engine.reserve(600);
   const auto params = SnnParams<float>::pytorch_default(cfg.model, 1);

@@ -151,6 +151,25 @@ TEST(SnnCheckpoint, ACommandLimitRoundTripsAndNoLimitIsWrittenAsAFileWithoutTheK
   }
 }
 
+// A primed start travels with the weights as the limit does: an unprimed file is written as before.
+TEST(SnnCheckpoint, APrimedStartRoundTripsAndAnUnprimedFileHasNoKey) {
+  SnnModelConfig primed = kModel;
+  primed.prime_steps = 50;
+  const auto p = SnnParams<float>::pytorch_default(primed, 8);
+  const Bytes file = encode_weights(primed, p);
+  EXPECT_EQ(decode_weights(file).model.prime_steps, 50);
+  EXPECT_EQ(split(file).header["__metadata__"]["model.prime_steps"], "50");
+  const Parts plain = split(encode_weights(kModel, p));
+  EXPECT_FALSE(plain.header["__metadata__"].contains("model.prime_steps"));
+  EXPECT_EQ(decode_weights(join(plain)).model.prime_steps, 0);
+  try {
+    (void)decode_weights(join(plain), "plain.safetensors", &primed);
+    FAIL() << "weights trained from rest must not fly primed unnoticed";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("prime_steps"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SnnCheckpoint, ReadsAFileWithoutMetadataInAnyTensorOrder) {
   // What torch + safetensors.torch.save_file(state_dict) produces: no __metadata__, tensors laid
   // out in its own order.

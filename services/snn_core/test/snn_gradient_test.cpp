@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <optional>
 #include <utility>
 
 namespace spikeservo::snn {
@@ -59,10 +60,12 @@ struct Eval {
   Eigen::Array<bool, Eigen::Dynamic, Eigen::Dynamic> above;  // sign pattern of v_dec - v_th
 };
 
-Eval evaluate(const Problem& pb, const SnnParams<double>& params, const std::vector<SnnState<double>>& pins) {
+Eval evaluate(const Problem& pb, const SnnParams<double>& params, const std::vector<SnnState<double>>& pins,
+              const std::optional<SnnState<double>>& primed_pin = std::nullopt) {
   SnnBptt<double> e(pb.model, pb.training);
   e.set_spike_forward(pb.forward, pb.offset);
   e.pin_boundary_states(pins);
+  e.pin_primed_state(primed_pin);
   e.forward(params, pb.obs);
   return {e.loss(pb.targets).total, e.membrane_before_reset().array() > pb.model.v_th};
 }
@@ -132,15 +135,19 @@ CheckStats check_gradient(const Problem& pb, bool pin, int per_tensor, std::uint
   SnnParams<double> grad;
   const double loss = e.backward(pb.targets, grad).total;
   std::vector<SnnState<double>> pins;
-  if (pin) pins.assign(e.boundary_states().begin(), e.boundary_states().end());
-  const Eval base = evaluate(pb, pb.params, pins);
+  std::optional<SnnState<double>> primed_pin;
+  if (pin) {
+    pins.assign(e.boundary_states().begin(), e.boundary_states().end());
+    if (pb.model.prime_steps > 0) primed_pin = e.primed_state();
+  }
+  const Eval base = evaluate(pb, pb.params, pins, primed_pin);
   EXPECT_EQ(base.loss, loss);
 
   CheckStats st;
   Rng pick(pick_seed);
   SnnParams<double> probe = pb.params;
   const auto eval_probe = [&] {
-    const Eval ev = evaluate(pb, probe, pins);
+    const Eval ev = evaluate(pb, probe, pins, primed_pin);
     return std::pair<double, bool>{ev.loss, !(ev.above != base.above).any()};
   };
   SnnParams<double>::for_each(
@@ -243,6 +250,31 @@ TEST(SnnGradient, LeakyOutputAndPerStepRatePenaltyMatchFiniteDifferencesAcrossCu
     EXPECT_LE(st.max_rel_resolved, 1e-4);
     EXPECT_GE(st.resolved, 20);
   }
+}
+
+// A primed start (model.prime_steps) enters step 0 as a constant: with that state pinned, the
+// gradient is exact for the forward pass, through three leaky stages and across the cuts.
+TEST(SnnGradient, APrimedStartIsAConstantOfTheGraphAndTheRestIsExact) {
+  SnnModelConfig m = small_model();
+  m.output_decay = 0.75;
+  m.output_stages = 3;
+  m.prime_steps = 25;
+  Problem pb = draw_clear_problem(m, 20, 45, 0.5, 1e-4);
+  pb.training.loss.warmup_max_steps = 0;  // every step's command in the loss
+  {
+    SnnBptt<double> e(pb.model, pb.training);
+    e.set_spike_forward(pb.forward, pb.offset);
+    e.forward(pb.params, pb.obs);
+    ASSERT_GT(e.primed_state().i.cwiseAbs().maxCoeff(), 0.0) << "priming must move the state off rest";
+    ASSERT_GT(e.primed_state().output.cwiseAbs().maxCoeff(), 0.0) << "and the output stages";
+  }
+  const CheckStats st = check_gradient(pb, true, 0, 5);
+  EXPECT_EQ(st.skipped, 0);
+  EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
+  std::printf("%d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n", st.checked, st.max_rel,
+              st.worst.c_str(), st.resolved, st.max_rel_resolved);
+  EXPECT_LE(st.max_rel_resolved, 1e-4);
+  EXPECT_GE(st.resolved, 20);
 }
 
 // The command limit clips only the flown command (docs/snn.md, "Command limit"): the training pass

@@ -87,8 +87,16 @@ SnnModelConfig with_leaky_output(SnnModelConfig m, double decay) {
   return m;
 }
 
+SnnModelConfig primed(SnnModelConfig m, int prime_steps) {
+  m.prime_steps = prime_steps;
+  m.output_stages = 3;
+  m.output_decay = 0.75;
+  return m;
+}
+
 TEST(SnnPolicy, StreamingPolicyAndTrainingForwardAreBitIdentical) {
-  for (const auto& m : {SnnModelConfig{}, small_model(5, 37), with_leaky_output(SnnModelConfig{}, 0.0)}) {
+  for (const auto& m : {SnnModelConfig{}, small_model(5, 37), with_leaky_output(SnnModelConfig{}, 0.0),
+                        primed(SnnModelConfig{}, 30)}) {
     const auto model = seeded_model<float>(m, 9, 3.0);
     Rng rng(8);
     const auto obs = random_obs<float>(rng, 120);
@@ -108,6 +116,40 @@ TEST(SnnPolicy, StreamingPolicyAndTrainingForwardAreBitIdentical) {
     EXPECT_EQ(policy.state().i, bptt.state().i);
     EXPECT_EQ(policy.state().output, bptt.state().output);
   }
+}
+
+// Priming is the first observation held for prime_steps control steps with their commands unseen:
+// a primed episode's step t is an unprimed episode's step prime_steps + t, after that prefix, bit
+// for bit. And reset() primes again, on the next episode's own first observation.
+TEST(SnnPolicy, APrimedEpisodeFliesAsAnUnprimedOneAfterItsFirstObservationHeldForPrimeSteps) {
+  constexpr int kPrime = 40;
+  const SnnModelConfig m = primed(SnnModelConfig{}, kPrime);
+  SnnModelConfig from_rest = m;
+  from_rest.prime_steps = 0;
+  const auto params = seeded_model<float>(m, 9, 3.0)->params();
+  const auto model = std::make_shared<const SnnModel<float>>(m, params);
+  const auto rest_model = std::make_shared<const SnnModel<float>>(from_rest, params);
+  Rng rng(6);
+  SnnPolicy<float> policy(model);
+  for (int episode = 0; episode < 2; ++episode) {
+    const auto obs = random_obs<float>(rng, 60);
+    SnnPolicy<float> reference(rest_model);
+    for (int k = 0; k < kPrime; ++k) (void)reference.step(obs.col(0));
+    policy.reset();
+    std::uint64_t spikes = 0;
+    for (Eigen::Index t = 0; t < obs.cols(); ++t) {
+      const auto a = policy.step(obs.col(t));
+      const auto b = reference.step(obs.col(t));
+      ASSERT_EQ(a.v_cmd_mps, b.v_cmd_mps) << "episode " << episode << " step " << t;
+      ASSERT_EQ(a.spikes, b.spikes);
+      spikes += a.spikes;
+    }
+    EXPECT_GT(spikes, 0U);
+  }
+  // And priming changes the start: from rest, the first command differs.
+  const auto obs = random_obs<float>(rng, 1);
+  SnnPolicy<float> a(model), b(rest_model);
+  EXPECT_NE(a.step(obs.col(0)).v_cmd_mps, b.step(obs.col(0)).v_cmd_mps);
 }
 
 TEST(SnnPolicy, LeakyOutputIsAFirstOrderFilterOfThePapersReadout) {
@@ -290,6 +332,16 @@ TEST(SnnConfig, DefaultsAreThePapersAndBadValuesNameTheKey) {
   EXPECT_DOUBLE_EQ(c.model.output_decay, 0.8) << "the project's leaky output (the paper's readout is d = 0)";
   EXPECT_EQ(c.model.output_stages, 1);
   EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {output_stages: 5}"), "snn.yaml"), config::ConfigError);
+  EXPECT_EQ(c.model.prime_steps, 0) << "the paper starts from rest";
+  EXPECT_NO_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {prime_steps: 1000}"), "snn.yaml"));
+  for (const char* bad : {"model: {prime_steps: -1}", "model: {prime_steps: 1001}"}) {
+    try {
+      config::from_yaml<SnnConfig>(YAML::Load(bad), "snn.yaml");
+      FAIL() << bad << " must be refused";
+    } catch (const config::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("model.prime_steps"), std::string::npos) << e.what();
+    }
+  }
   EXPECT_EQ(c.training.loss.rate_penalty, "episode") << "paper eq. 12";
   EXPECT_THROW(config::from_yaml<SnnConfig>(YAML::Load("model: {output_decay: 1.0}"), "snn.yaml"), config::ConfigError);
   try {

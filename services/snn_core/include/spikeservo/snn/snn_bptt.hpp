@@ -17,6 +17,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -51,7 +52,7 @@ class SnnBptt {
   void reserve(Eigen::Index max_steps);
 
   // Streaming forward: begin_episode() resets the state (v = v_leak, i = 0); each step() runs and
-  // records one control step. `params` must stay alive and unchanged until backward() returns.
+  // records one control step, the first after priming on its observation (model.prime_steps). `params` must stay alive and unchanged until backward() returns.
   void begin_episode(const SnnParams<S>& params);
   SnnStep<S> step(const ObsVec<S>& o);
   // The whole episode at once (begin_episode + step per column).
@@ -86,6 +87,11 @@ class SnnBptt {
   // are the unperturbed run's boundary_states(), which finite differences can then check. Empty:
   // no pinning.
   void pin_boundary_states(std::vector<SnnState<S>> pinned) { pinned_ = std::move(pinned); }
+  // The state entering step 0 of the last forward pass: the rest state, or the primed one
+  // (model.prime_steps). Gradient verification only: pin_primed_state replaces the primed state
+  // with `pinned` (the unperturbed run's primed_state()), as pin_boundary_states does at the cuts.
+  [[nodiscard]] const SnnState<S>& primed_state() const { return primed_state_; }
+  void pin_primed_state(std::optional<SnnState<S>> pinned) { pinned_primed_ = std::move(pinned); }
   // min |v_dec - v_th| over the recorded episode: how close it came to the threshold's kink.
   [[nodiscard]] S min_threshold_margin() const;
 
@@ -122,6 +128,9 @@ class SnnBptt {
   std::vector<std::uint32_t> spikes_;
   std::vector<SnnState<S>> boundary_states_, pinned_;  // boundary_states_: only the first boundary_count_ are valid
   std::size_t boundary_count_ = 0;
+  SnnState<S> primed_state_;
+  std::optional<SnnState<S>> pinned_primed_;
+  detail::StepScratch<S> prime_scratch_;
   Vec a1_, x_;
 
   // Backward work space.

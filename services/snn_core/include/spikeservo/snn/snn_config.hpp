@@ -18,6 +18,8 @@ inline constexpr int kObsDim = 6;
 inline constexpr int kCmdDim = 3;
 // Upper bound of model.output_stages (fixed-size filter state: no allocation per step).
 inline constexpr int kMaxOutputStages = 4;
+// Upper bound of model.prime_steps: 1000 control steps (40 s at 25 Hz) is far beyond any settling.
+inline constexpr int kMaxPrimeSteps = 1000;
 
 struct SnnModelConfig {
   int proj_hidden = 64;          // fc1 outputs = LayerNorm width (this project's choice)
@@ -45,6 +47,12 @@ struct SnnModelConfig {
   // expert's limit, the labels at that limit are no longer deep in tanh's saturation while the
   // command still never exceeds it. Training fits the unclipped command (docs/snn.md).
   Eigen::Vector3d command_limit_mps{0.0, 0.0, 0.0};
+  // Control steps run on an episode's first observation before its first command, their commands
+  // discarded, so that the LIF state and the output stages start where that observation leads
+  // them rather than from rest (the vehicle hovers at its start pose meanwhile). 0: from rest, as
+  // the paper (and Norse's initial state). In training the primed state is a constant of the
+  // graph, as at a truncation boundary (docs/snn.md, "Primed start").
+  int prime_steps = 0;
 
   template <class V>
   void visit(V& v) {
@@ -63,6 +71,7 @@ struct SnnModelConfig {
     v("output_decay", output_decay);
     v("output_stages", output_stages);
     v("command_limit_mps", command_limit_mps);
+    v("prime_steps", prime_steps);
   }
   void validate(const config::Checker& at) const;
 };

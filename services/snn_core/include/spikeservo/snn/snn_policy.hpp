@@ -20,6 +20,11 @@ using ObsVec = Eigen::Matrix<S, kObsDim, 1>;
 template <class S>
 using CmdVec = Eigen::Matrix<S, kCmdDim, 1>;
 
+namespace detail {
+template <class S>
+struct StepConstants;
+}  // namespace detail
+
 // A model: what a checkpoint holds. Construction checks shapes and finiteness; afterwards it
 // never changes, so one instance can serve many policies (and be swapped between steps).
 template <class S>
@@ -36,6 +41,9 @@ class SnnModel {
   [[nodiscard]] S output_decay() const { return output_decay_; }
   [[nodiscard]] int output_stages() const { return config_.output_stages; }
   [[nodiscard]] const CmdVec<S>& command_limit_mps() const { return command_limit_; }
+  [[nodiscard]] detail::StepConstants<S> step_constants() const {
+    return {params_, lif_, v_max_, eps_, output_decay_, config_.output_stages};
+  }
 
  private:
   SnnModelConfig config_;
@@ -79,6 +87,31 @@ void leaky_output(S decay, int stages, const S* raw, Eigen::Matrix<S, kCmdDim, k
   }
 }
 
+// Work space of one untaped control step (detail/untaped_step.hpp), sized once (resize) so that the step never allocates.
+template <class S>
+struct StepScratch {
+  Eigen::Matrix<S, Eigen::Dynamic, 1> a1, nrm, y, h, x, rbar;
+  void resize(const SnnModelConfig& m) {
+    a1.resize(m.proj_hidden);
+    nrm.resize(m.proj_hidden);
+    y.resize(m.proj_hidden);
+    h.resize(m.proj_hidden);
+    x.resize(m.neurons);
+    rbar.setZero(m.neurons);
+  }
+};
+
+// The constants of a model that one step reads.
+template <class S>
+struct StepConstants {
+  const SnnParams<S>& params;
+  const LifConstants<S>& lif;
+  const CmdVec<S>& v_max_mps;
+  S layer_norm_eps;
+  S output_decay;
+  int output_stages;
+};
+
 // The flown command clipped to +-limit_j on each axis whose limit is > 0 (model.command_limit_mps).
 template <class S>
 void limit_command(const CmdVec<S>& limit, S* cmd) {
@@ -95,7 +128,8 @@ class SnnPolicy {
 
   // Episode start: v = v_leak, i = 0 (Norse's initial state), and the output integrator at 0.
   void reset();
-  // One control step from observation o. Allocation-free.
+  // One control step from observation o. Allocation-free. The first step after reset() first
+  // primes the state on o for model.prime_steps steps (detail::prime).
   SnnStep<S> step(const ObsVec<S>& o);
 
   // Swaps the weights between steps. The state is kept if the new model has the same layer
@@ -105,14 +139,15 @@ class SnnPolicy {
   [[nodiscard]] const SnnModel<S>& model() const { return *model_; }
   [[nodiscard]] const SnnState<S>& state() const { return state_; }
   // The hidden rate vector rbar of the last step (input to the readout).
-  [[nodiscard]] const Eigen::Matrix<S, Eigen::Dynamic, 1>& rates() const { return rbar_; }
+  [[nodiscard]] const Eigen::Matrix<S, Eigen::Dynamic, 1>& rates() const { return scratch_.rbar; }
 
  private:
   void size_buffers();
 
   std::shared_ptr<const SnnModel<S>> model_;
   SnnState<S> state_;
-  Eigen::Matrix<S, Eigen::Dynamic, 1> a1_, nrm_, y_, h_, x_, rbar_;
+  bool primed_ = false;  // the episode's first step has primed the state
+  detail::StepScratch<S> scratch_;
 };
 
 extern template class SnnModel<float>;

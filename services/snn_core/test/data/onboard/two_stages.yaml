@@ -1,6 +1,7 @@
 # An exported-C variant away from every default: two leaky output stages, layer sizes that are not
 # multiples of a kernel block, T = 5 (the rate is not a power-of-two fraction), a non-zero v_leak
-# and a negative v_reset, and a command limit under the readout bound on two axes (none on y). Weights
+# and a negative v_reset, a command limit under the readout bound on two axes (none on y), and a
+# primed start (7 steps on the first observation). Weights
 # drawn at build time with `spikeservo-snn init`.
 model:
   proj_hidden: 21
@@ -13,3 +14,4 @@ model:
   output_stages: 2
   v_max_mps: [0.3, 0.4, 0.2]
   command_limit_mps: [0.01, 0, 0.005]
+  prime_steps: 7
