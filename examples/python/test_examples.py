@@ -172,12 +172,16 @@ def test_a_primed_episode_flies_as_an_unprimed_one_after_its_first_observation_h
         got = primed(obs)["cmd"]
     assert torch.equal(got, want)  # bit for bit, as the C++ (snn_policy_test)
     assert not torch.equal(got[0], rest(obs)["cmd"][0])
-    # The controller primes each row again after its reset, on that row's own observation.
+    # The controller primes each row at its first step, and a row again after its reset, on that
+    # row's own observation, while the other row carries on.
     ctl = st.SnnController(primed)
-    first = np.array([ctl(o) for o in obs.numpy()[:3]])
-    assert np.array_equal(first, got[:3].numpy().astype(np.float64))
-    out = ctl(np.stack([obs.numpy()[3], obs.numpy()[0]]), info={"step": np.array([3, 0])})
-    assert np.array_equal(out[1], first[0])
+    o = obs.numpy()
+    first = np.array([ctl(np.stack([o[t], o[t]])) for t in range(3)])
+    assert np.array_equal(first[:, 0], got[:3].numpy().astype(np.float64))
+    assert np.array_equal(first[:, 1], first[:, 0])
+    out = ctl(np.stack([o[3], o[0]]), info={"step": np.array([3, 0])})
+    assert np.array_equal(out[0], got[3].numpy().astype(np.float64))  # carried on
+    assert np.array_equal(out[1], first[0, 0])  # primed again on its own first observation
     # The primed state is a constant for training (the C++ detaches it): it carries no graph.
     start = primed.start_state(obs[0])
     assert not any(t.requires_grad for t in start)
