@@ -7,15 +7,16 @@
 #                 [--workers N] [--run-dir D]
 #
 #   default   the paper's 1,000-episode curriculum with the project's recipe (DAgger beta 0.8 from
-#             episode 300; the output stages, readout bound and command limit, learning rate and
-#             loss weights of deploy/config): 50 poses x 600 steps (~15 min)
+#             episode 300; the output stages, readout bound and command limit, synaptic time
+#             constant, primed start, learning rate and loss weights of deploy/config): 50 poses x
+#             600 steps (~15 min)
 #   --quick   150 episodes (DAgger from 50), 10 poses (a few minutes)
 #   --smoke   4 short episodes, 1 pose of 100 steps: checks the whole chain (CI runs it, < 2 min)
 #   --seeds K  train and evaluate K training seeds, S to S + K - 1, on the same held-out poses, and
 #             print their spread as a second table (D/seeds.md); the report is the first seed's
 #   --workers N  train with N worker sets (deploy/train.sh --workers; default 1, docs/benchmarks.md)
-#   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its loss
-#             weights (docs/results.md: it does not stop at the target)
+#   --paper   the seed paper's Algorithm 1 as written: no DAgger, the memoryless readout, its LIF
+#             constants from rest, its loss weights (docs/results.md: it does not stop at the target)
 #
 # SPIKESERVO_SKIP_SETUP_BUILD=1 skips steps 1 and 2 (the test suite sets it; the build must exist).
 #
@@ -45,14 +46,14 @@ while [ $# -gt 0 ]; do
              # snn_inference and evaluate alike, loss keys for the learner.
              paper_model=(model.output_decay=0 model.output_stages=1 model.internal_steps=8
                           'model.v_max_mps=[0.35,0.35,0.25]' 'model.command_limit_mps=[0,0,0]'
-                          model.prime_steps=0)
+                          model.tau_syn_inv_per_s=5 model.prime_steps=0)
              for kv in loss.rate_penalty=episode loss.rate_high=0.18 loss.jerk_weight=0.02 loss.rate_weight=0.01 \
                        optimiser.lr=1e-4 optimiser.lr_decay_episodes=0; do
                learner_extra+=(--set "snn.training.$kv")
              done
              shift ;;
     --run-dir) dir=$2; shift 2 ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "run.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done

@@ -629,6 +629,7 @@ TEST(SnnServicesTest, ThePaperRecipeRunsTheMemorylessReadoutInTheLearnerInferenc
   EXPECT_EQ(w.model.internal_steps, 8);
   EXPECT_EQ(w.model.command_limit_mps, Eigen::Vector3d::Zero());
   EXPECT_EQ(w.model.prime_steps, 0) << "the paper starts from rest";
+  EXPECT_DOUBLE_EQ(w.model.tau_syn_inv_per_s, 5.0) << "paper 2.2";
   std::ifstream f(dir / "eval" / "summary.json");
   EXPECT_EQ(nlohmann::json::parse(f)["snn"]["runs"].get<int>(), 1);
 }

@@ -24,7 +24,7 @@ model:
   internal_steps: 8           # T, LIF steps per control step (paper 2.2)
   dt_s: 0.001
   tau_mem_inv_per_s: 10.0     # paper 2.2
-  tau_syn_inv_per_s: 5.0      # paper 2.2
+  tau_syn_inv_per_s: 20.0     # paper 2.2: 5; the main job's recipe (docs/results.md)
   v_th: 0.3                   # paper 2.2
   v_leak: 0.0
   v_reset: 0.0
@@ -39,3 +39,7 @@ model:
   # average the T = 8 spike-count noise (docs/snn.md, "Leaky output").
   output_decay: 0.75
   output_stages: 3
+  # Primed start: 25 steps on the episode's first observation before its first command, so the
+  # LIF state and the output stages do not start from rest (docs/snn.md, "Primed start"; the
+  # paper: 0).
+  prime_steps: 25

@@ -27,7 +27,7 @@ snn:
     internal_steps: 8
     dt_s: 0.001
     tau_mem_inv_per_s: 10
-    tau_syn_inv_per_s: 5
+    tau_syn_inv_per_s: 20       # paper 2.2: 5; the main job's recipe (docs/results.md)
     v_th: 0.3
     v_leak: 0
     v_reset: 0
@@ -42,6 +42,10 @@ snn:
     # average the T = 8 spike-count noise (docs/snn.md, "Leaky output").
     output_decay: 0.75
     output_stages: 3
+    # Primed start: 25 steps on the episode's first observation before its first command, so the
+    # LIF state and the output stages do not start from rest (docs/snn.md, "Primed start"; the
+    # paper: 0).
+    prime_steps: 25
   training:
     truncation_steps: 20
     loss:

@@ -197,31 +197,30 @@ Problem draw_clear_problem(const SnnModelConfig& m, int truncation, Eigen::Index
   return make_problem(m, truncation, steps, 1);
 }
 
+// Every entry of every tensor checked, none skipped, and those the differences resolve within
+// 1e-4; `label` heads the printed summary.
+void expect_every_entry_exact(const CheckStats& st, const Problem& pb, const std::string& label) {
+  EXPECT_EQ(st.skipped, 0);
+  EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
+  std::printf("%s%d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n", label.c_str(), st.checked,
+              st.max_rel, st.worst.c_str(), st.resolved, st.max_rel_resolved);
+  EXPECT_LE(st.max_rel_resolved, 1e-4);
+  EXPECT_GE(st.resolved, 20);
+}
+
 TEST(SnnGradient, EveryParameterMatchesFiniteDifferencesAcrossTheWholeEpisode) {
   // offset 0.5: rbar ~ 0.5 > 0.18, the upper rate penalty is active; offset 0: rbar ~ 0 < 0.05,
   // the lower one is.
   for (const double offset : {0.5, 0.0}) {
     const Problem pb = draw_clear_problem(small_model(), 0, 45, offset, 1e-4);
-    const CheckStats st = check_gradient(pb, false, 0, 1);
-    EXPECT_EQ(st.skipped, 0);
-    EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
-    std::printf("offset %.1f: %d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n", offset,
-                st.checked, st.max_rel, st.worst.c_str(), st.resolved, st.max_rel_resolved);
-    EXPECT_LE(st.max_rel_resolved, 1e-4);
-    EXPECT_GE(st.resolved, 20);
+    expect_every_entry_exact(check_gradient(pb, false, 0, 1), pb, fmt::format("offset {:.1f}: ", offset));
   }
 }
 
 TEST(SnnGradient, TruncatedGradientIsExactForTheForwardPassWithDetachedBoundaryStates) {
   // 45 steps with truncation every 20: boundaries at t = 20 and 40, warm-up 13 steps.
   const Problem pb = draw_clear_problem(small_model(), 20, 45, 0.5, 1e-4);
-  const CheckStats st = check_gradient(pb, true, 0, 2);
-  EXPECT_EQ(st.skipped, 0);
-  EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
-  std::printf("%d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n", st.checked, st.max_rel,
-              st.worst.c_str(), st.resolved, st.max_rel_resolved);
-  EXPECT_LE(st.max_rel_resolved, 1e-4);
-  EXPECT_GE(st.resolved, 20);
+  expect_every_entry_exact(check_gradient(pb, true, 0, 2), pb, "");
 }
 
 TEST(SnnGradient, LeakyOutputAndPerStepRatePenaltyMatchFiniteDifferencesAcrossCuts) {
@@ -242,13 +241,8 @@ TEST(SnnGradient, LeakyOutputAndPerStepRatePenaltyMatchFiniteDifferencesAcrossCu
       e.forward(pb.params, pb.obs);
       ASSERT_GT(e.loss(pb.targets).rate, 0.0) << "the rates must leave the band, or the rate gradient goes unchecked";
     }
-    const CheckStats st = check_gradient(pb, true, 0, 11);
-    EXPECT_EQ(st.skipped, 0);
-    EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
-    std::printf("%d stage(s), offset %.1f: %d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n",
-                stages, offset, st.checked, st.max_rel, st.worst.c_str(), st.resolved, st.max_rel_resolved);
-    EXPECT_LE(st.max_rel_resolved, 1e-4);
-    EXPECT_GE(st.resolved, 20);
+    expect_every_entry_exact(check_gradient(pb, true, 0, 11), pb,
+                             fmt::format("{} stage(s), offset {:.1f}: ", stages, offset));
   }
 }
 
@@ -268,13 +262,7 @@ TEST(SnnGradient, APrimedStartIsAConstantOfTheGraphAndTheRestIsExact) {
     ASSERT_GT(e.primed_state().i.cwiseAbs().maxCoeff(), 0.0) << "priming must move the state off rest";
     ASSERT_GT(e.primed_state().output.cwiseAbs().maxCoeff(), 0.0) << "and the output stages";
   }
-  const CheckStats st = check_gradient(pb, true, 0, 5);
-  EXPECT_EQ(st.skipped, 0);
-  EXPECT_EQ(st.checked, static_cast<int>(pb.params.size()));
-  std::printf("%d entries, max relative error %.2e (%s); %d resolved to 1e-5: max %.2e\n", st.checked, st.max_rel,
-              st.worst.c_str(), st.resolved, st.max_rel_resolved);
-  EXPECT_LE(st.max_rel_resolved, 1e-4);
-  EXPECT_GE(st.resolved, 20);
+  expect_every_entry_exact(check_gradient(pb, true, 0, 5), pb, "");
 }
 
 // The command limit clips only the flown command (docs/snn.md, "Command limit"): the training pass
