@@ -191,7 +191,10 @@ TEST_F(SnnCli, BadInputFailsWithAClearMessage) {
 }
 
 TEST_F(SnnCli, ConfigMustAgreeWithTheWeights) {
-  ASSERT_EQ(run("init --seed 1 --out " + path("W.safetensors")).code, 0);
+  // Weights of the code's default model, whatever the deploy config holds; the replay config
+  // differs from it in v_th only.
+  write("defaults.yaml", "model:\n  v_th: 0.3\n");
+  ASSERT_EQ(run("init --seed 1 --config " + path("defaults.yaml") + " --out " + path("W.safetensors")).code, 0);
   write_episode(10);
   write("snn.yaml", "model:\n  v_th: 0.5\n");
   const Result r = run(fmt::format("replay --weights {} --obs {} --config {}", path("W.safetensors"), path("O.csv"), path("snn.yaml")));
