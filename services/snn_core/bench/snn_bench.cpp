@@ -85,6 +85,26 @@ void BM_InferenceStep(benchmark::State& state) {
 }
 BENCHMARK(BM_InferenceStep)->ArgName("leaky")->Arg(0)->Arg(1);
 
+// An episode's first step: reset() and one step(), which with model.prime_steps N runs N more
+// steps on that observation first (docs/snn.md, "Primed start"). Arg: N (0: from rest). The main
+// job's model (three stages of 0.75, tau_syn_inv 20 /s).
+void BM_FirstStepPrimed(benchmark::State& state) {
+  SnnModelConfig m;
+  m.output_stages = 3;
+  m.output_decay = 0.75;
+  m.tau_syn_inv_per_s = 20.0;
+  m.prime_steps = static_cast<int>(state.range(0));
+  SnnPolicy<float> policy(std::make_shared<const SnnModel<float>>(m, SnnParams<float>::pytorch_default(m, 1)));
+  const auto obs = servo_obs(7);
+  for (auto _ : state) {
+    policy.reset();
+    const SnnStep<float> s = policy.step(obs.col(0));
+    benchmark::DoNotOptimize(s);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_FirstStepPrimed)->ArgName("prime_steps")->Arg(0)->Arg(25);
+
 // The recorded evaluation of test/data/onboard (the weights the exported module was built from),
 // clamped as snn_inference clamps it.
 std::vector<std::array<float, kObsDim>> recorded_obs() {
