@@ -55,7 +55,7 @@ typedef struct {
 {{/primed}}
 } {{prefix}}_state;
 
-/* Episode start: v = v_leak, i = 0{{#leaky}}, the output stages at 0{{/leaky}}. */
+/* Episode start: v = v_leak, i = 0{{#leaky}}, the output stages at 0{{/leaky}}{{#primed}}; the next step primes first{{/primed}}. */
 void {{prefix}}_reset({{prefix}}_state* state);
 
 /* One control step from the camera's observation obs = [q, dx, dy, s, gx, gy]{{#primed}}; the first

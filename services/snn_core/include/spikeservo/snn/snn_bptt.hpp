@@ -52,7 +52,8 @@ class SnnBptt {
   void reserve(Eigen::Index max_steps);
 
   // Streaming forward: begin_episode() resets the state (v = v_leak, i = 0); each step() runs and
-  // records one control step, the first after priming on its observation (model.prime_steps). `params` must stay alive and unchanged until backward() returns.
+  // records one control step, the first after priming on its observation (model.prime_steps).
+  // `params` must stay alive and unchanged until backward() returns.
   void begin_episode(const SnnParams<S>& params);
   SnnStep<S> step(const ObsVec<S>& o);
   // The whole episode at once (begin_episode + step per column).

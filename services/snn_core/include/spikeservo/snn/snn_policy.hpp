@@ -87,7 +87,8 @@ void leaky_output(S decay, int stages, const S* raw, Eigen::Matrix<S, kCmdDim, k
   }
 }
 
-// Work space of one untaped control step (detail/untaped_step.hpp), sized once (resize) so that the step never allocates.
+// Work space of one untaped control step (detail/untaped_step.hpp), sized once (resize) so that
+// the step never allocates.
 template <class S>
 struct StepScratch {
   Eigen::Matrix<S, Eigen::Dynamic, 1> a1, nrm, y, h, x, rbar;
