@@ -100,8 +100,9 @@ SnnStep<S> SnnBptt<S>::step(const ObsVec<S>& o) {
   if (t == 0 && model_.prime_steps > 0) {
     // Untaped: the primed state enters step 0 as a constant, as at a truncation boundary.
     const detail::StepConstants<S> c{p, lif_, v_max_, eps_, output_decay_, model_.output_stages};
+    detail::project(c, o, prime_scratch_);
     with_spike([&](const auto& spike) {
-      detail::prime(c, spike, model_.prime_steps, o, state_, prime_scratch_);
+      detail::prime(c, spike, model_.prime_steps, state_, prime_scratch_);
       return 0;
     });
     if (pinned_primed_) state_ = *pinned_primed_;

@@ -62,12 +62,13 @@ SnnStep<S> SnnPolicy<S>::step(const ObsVec<S>& o) {
   const SnnModel<S>& m = *model_;
   const detail::StepConstants<S> c = m.step_constants();
   const detail::HeavisideSpike<S> spike;
+  detail::project(c, o, scratch_);
   if (!primed_) {
-    detail::prime(c, spike, m.config().prime_steps, o, state_, scratch_);
+    detail::prime(c, spike, m.config().prime_steps, state_, scratch_);
     primed_ = true;
   }
   SnnStep<S> out;
-  const S spikes = detail::untaped_step(c, spike, o, state_, scratch_, out.v_cmd_mps.data());
+  const S spikes = detail::advance(c, spike, state_, scratch_, out.v_cmd_mps.data());
   detail::limit_command(m.command_limit_mps(), out.v_cmd_mps.data());
   out.spikes = static_cast<std::uint32_t>(spikes);
   out.rate = spikes / static_cast<S>(static_cast<double>(m.config().neurons) * m.lif().steps);
